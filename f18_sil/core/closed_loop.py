@@ -1,0 +1,349 @@
+"""The paper's closed loop, in-process, in two settings.
+
+``multirate`` is the discrete law the ROS 2 graph runs: plant RK4 at ``plant_rate_hz``; every ``inner`` tick the inner
+law runs on the sampled state and its deflections are held; every ``outer`` tick the outer law runs first (same
+sample), then the inner law uses that fresh omega_v. Memory updates are forward Euler over the loop's own period.
+
+``continuous`` is the paper's setting: every controller state (integrals of Eq. 12, xi, eta, the Eq. 43 filter) is
+an ODE state and the laws are evaluated at every RK4 stage at ``continuous_rate_hz``.
+
+Time is ``t_s = k * dt_s`` (integer k). Each run ends ``completed`` or ``diverged`` (non-finite value or a state out of
+the envelope of the linear aerodynamics), with the step and the quantity named.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from f18_inner_ctrl.core.inner import DerivativeFilter, InnerController, InnerGains
+from f18_outer_ctrl.core.smc import OuterController, OuterGains
+from f18_refgen.core.reference import CommandProfile, ReferenceGenerator
+from f18_sil.core.errors import DivergenceError, F18SilError, ParameterError, out_of_range
+from f18_sim.core.eom import (IALPHA, IBETA, IGAMMA, IP, IR, IT, IV, IX, IZ, N_STATES, Plant, PlantOptions,
+                              velocity_jacobian_times)
+from f18_sim.core.params import F18Params
+
+FloatArray = NDArray[np.float64]
+ACCEL_SOURCES = ("design", "measured", "measured_no_surface")
+MODES = ("multirate", "continuous")
+
+
+@dataclass(frozen=True)
+class Rates:
+    plant_hz: float = 1000.0
+    inner_hz: float = 500.0
+    outer_hz: float = 50.0
+    continuous_hz: float = 2000.0
+
+    def __post_init__(self) -> None:
+        for n in ("plant_hz", "inner_hz", "outer_hz", "continuous_hz"):
+            v = getattr(self, n)
+            if not math.isfinite(v) or v <= 0.0:
+                raise ParameterError(out_of_range(f"rates.{n}", v, "> 0"))
+        if self.plant_hz < 1000.0:
+            raise ParameterError(out_of_range("rates.plant_hz", self.plant_hz, ">= 1000 Hz"))
+        for n in ("inner_hz", "outer_hz"):
+            ratio = self.plant_hz / getattr(self, n)
+            if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+                raise ParameterError(out_of_range(f"rates.{n}", getattr(self, n),
+                                                  f"an integer divisor of plant_hz = {self.plant_hz}"))
+        r = self.inner_hz / self.outer_hz
+        if abs(r - round(r)) > 1e-9 or round(r) < 1:
+            raise ParameterError(out_of_range("rates.outer_hz", self.outer_hz,
+                                              f"an integer divisor of inner_hz = {self.inner_hz}"))
+
+    @property
+    def plant_steps_per_inner(self) -> int:
+        return round(self.plant_hz / self.inner_hz)
+
+    @property
+    def plant_steps_per_outer(self) -> int:
+        return round(self.plant_hz / self.outer_hz)
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """Where the linear aerodynamics of Eqs. (3), (5) are credible; leaving it ends the run as diverged."""
+
+    max_abs_dalpha_rad: float = math.radians(30.0)
+    max_abs_beta_rad: float = math.radians(30.0)
+    max_abs_gamma_rad: float = math.radians(85.0)
+    V_ratio_range: tuple[float, float] = (0.3, 2.0)
+    max_abs_rate_rad_s: float = 10.0
+    max_abs_deflection_rad: float = math.radians(90.0)
+
+
+@dataclass(frozen=True)
+class ClosedLoopConfig:
+    truth: F18Params
+    nominal_outer: F18Params
+    nominal_inner: F18Params
+    profile: CommandProfile
+    duration_s: float = 80.0
+    outer: OuterGains = OuterGains()
+    inner: InnerGains = InnerGains()
+    rates: Rates = Rates()
+    ref_lambdas_per_s: tuple[float, float, float] = (0.2, 0.2, 0.2)
+    plant_options: PlantOptions = PlantOptions()
+    accel_source: str = "measured_no_surface"
+    envelope: Envelope = field(default_factory=Envelope)
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.duration_s) or not 0.0 < self.duration_s <= 3600.0:
+            raise ParameterError(out_of_range("duration_s", self.duration_s, "(0, 3600] s"))
+        if self.accel_source not in ACCEL_SOURCES:
+            raise ParameterError(out_of_range("outer.accel_source", self.accel_source, f"one of {ACCEL_SOURCES}"))
+
+
+SERIES = ("t_s", "x", "delta_rad", "thrust_rate_lbf_s", "omega_v_rad_s", "X1r_ft", "s1", "V_chi_gamma_r")
+
+
+@dataclass
+class RunResult:
+    """Time histories at the plant rate (multirate) or the integration rate (continuous)."""
+
+    mode: str
+    t_s: FloatArray
+    x: FloatArray  # (n, 13)
+    delta_rad: FloatArray  # (n, 3), held values applied over [t_k, t_k+1)
+    thrust_rate_lbf_s: FloatArray  # (n,)
+    omega_v_rad_s: FloatArray  # (n, 3)
+    X1r_ft: FloatArray  # (n, 3)
+    s1: FloatArray  # (n, 4)
+    V_chi_gamma_r: FloatArray  # (n, 3)
+    diverged: bool
+    reason: str
+    t_final_s: float
+
+    def as_arrays(self) -> dict[str, FloatArray]:
+        return {k: getattr(self, k) for k in SERIES}
+
+
+class _Recorder:
+    def __init__(self, n: int) -> None:
+        self.t = np.full(n, np.nan)
+        self.x = np.full((n, N_STATES), np.nan)
+        self.delta = np.full((n, 3), np.nan)
+        self.tdot = np.full(n, np.nan)
+        self.omega_v = np.full((n, 3), np.nan)
+        self.X1r = np.full((n, 3), np.nan)
+        self.s1 = np.full((n, 4), np.nan)
+        self.vcg = np.full((n, 3), np.nan)
+        self.n = 0
+
+    def put(self, t: float, x: FloatArray, delta: FloatArray, tdot: float, omega_v: FloatArray, X1r: FloatArray,
+            s1: FloatArray, vcg: FloatArray) -> None:
+        i = self.n
+        self.t[i], self.x[i], self.delta[i], self.tdot[i] = t, x, delta, tdot
+        self.omega_v[i], self.X1r[i], self.s1[i], self.vcg[i] = omega_v, X1r, s1, vcg
+        self.n += 1
+
+    def result(self, mode: str, diverged: bool, reason: str) -> RunResult:
+        n = self.n
+        return RunResult(mode, self.t[:n], self.x[:n], self.delta[:n], self.tdot[:n], self.omega_v[:n],
+                         self.X1r[:n], self.s1[:n], self.vcg[:n], diverged, reason,
+                         float(self.t[n - 1]) if n else 0.0)
+
+
+def check_envelope(x: FloatArray, delta: FloatArray, cfg: ClosedLoopConfig, t_s: float) -> None:
+    """Raise DivergenceError naming the quantity, if ``x`` or ``delta`` is non-finite or out of the envelope."""
+    env, tr = cfg.envelope, cfg.truth
+    if not np.all(np.isfinite(x)):
+        bad = [i for i in range(N_STATES) if not math.isfinite(x[i])]
+        raise DivergenceError(f"t = {t_s:.4f} s: non-finite state component(s) {bad}")
+    if not np.all(np.isfinite(delta)):
+        raise DivergenceError(f"t = {t_s:.4f} s: non-finite deflection command {delta.tolist()}")
+    checks = [
+        ("|alpha - alpha0|", abs(x[IALPHA] - tr.alpha0_rad), env.max_abs_dalpha_rad),
+        ("|beta|", abs(x[IBETA]), env.max_abs_beta_rad),
+        ("|gamma|", abs(x[IGAMMA]), env.max_abs_gamma_rad),
+        ("max |p, q, r|", float(np.max(np.abs(x[IP:IR + 1]))), env.max_abs_rate_rad_s),
+        ("max |delta|", float(np.max(np.abs(delta))), env.max_abs_deflection_rad),
+    ]
+    for name, v, lim in checks:
+        if v > lim:
+            raise DivergenceError(f"t = {t_s:.4f} s: {name} = {v:.4g} exceeds the envelope limit {lim:.4g}")
+    lo, hi = env.V_ratio_range
+    if not lo * tr.V0_ft_s < x[IV] < hi * tr.V0_ft_s:
+        raise DivergenceError(f"t = {t_s:.4f} s: V = {x[IV]:.2f} ft/s outside ({lo} V0, {hi} V0)")
+
+
+class _Loop:
+    """What both modes share: the models and the acceleration the outer loop uses (ERRATA E12)."""
+
+    def __init__(self, cfg: ClosedLoopConfig) -> None:
+        self.cfg = cfg
+        self.plant = Plant(cfg.truth, cfg.plant_options)
+        # the "measured_no_surface" source: the true airframe's acceleration without the control-surface forces
+        self.plant_no_surface = Plant(cfg.truth, PlantOptions(surface_forces=False, extra_surface_forces=False))
+        self.refgen = ReferenceGenerator(cfg.profile, cfg.ref_lambdas_per_s)
+        self.outer = OuterController(cfg.nominal_outer, cfg.outer)
+        self.inner = InnerController(cfg.nominal_inner, cfg.inner)
+
+    def accel(self, x: FloatArray, delta: FloatArray) -> FloatArray | None:
+        src = self.cfg.accel_source
+        if src == "design":
+            return None
+        plant = self.plant if src == "measured" else self.plant_no_surface
+        d = plant.derivative_list(x, delta[0], delta[1], delta[2], 0.0)
+        return velocity_jacobian_times(x, d[IV], d[4], d[5])
+
+    def initial_state(self) -> FloatArray:
+        return self.plant.trim_state()
+
+
+def simulate_multirate(cfg: ClosedLoopConfig) -> RunResult:
+    """The discrete multirate law (outer 50 Hz, inner 500 Hz, plant 1 kHz by default), zero-order holds."""
+    loop = _Loop(cfg)
+    r = cfg.rates
+    dt = 1.0 / r.plant_hz
+    n_in, n_out = r.plant_steps_per_inner, r.plant_steps_per_outer
+    dt_in, dt_out = n_in * dt, n_out * dt
+    n_steps = int(round(cfg.duration_s * r.plant_hz))
+    x = loop.initial_state()
+    ref_state = loop.refgen.initial_state(x[IX:IZ + 1])
+    integ = np.zeros(4)
+    xi, eta, zf = np.zeros(3), np.zeros(3), np.zeros(3)
+    omega_v = np.zeros(3)
+    omega_v_prev = np.zeros(3)
+    omega_v_dot_foh = np.zeros(3)
+    t_outer = 0.0
+    delta = np.zeros(3)
+    tdot = 0.0
+    s1 = np.zeros(4)
+    filt = DerivativeFilter(cfg.inner.tau_s, dt_in)
+    foh = cfg.inner.omega_v_dot_source == "foh"
+    rec = _Recorder(n_steps + 1)
+    refgen, plant = loop.refgen, loop.plant
+    diverged, reason = False, "completed"
+    first_outer = True
+    try:
+        for k in range(n_steps + 1):
+            t = k * dt
+            ref = refgen.outputs(ref_state)
+            if k % n_out == 0:
+                out = loop.outer.law(x, ref, integ, loop.accel(x, delta))
+                tdot = float(out.u_c[0])
+                omega_v_prev = omega_v.copy() if not first_outer else out.u_c[1:].copy()
+                omega_v = out.u_c[1:].copy()
+                s1 = out.s1
+                integ = integ + dt_out * out.integrand
+                omega_v_dot_foh = (omega_v - omega_v_prev) / dt_out
+                t_outer = t
+                first_outer = False
+            if k % n_in == 0:
+                if foh:
+                    # first-order hold: ramp from the previous outer sample to the latest over one outer period
+                    # (ERRATA E14); costs one outer period of delay
+                    w_cmd = omega_v_prev + omega_v_dot_foh * (t - t_outer)
+                    w_dot = omega_v_dot_foh
+                else:
+                    w_cmd = omega_v
+                    w_dot = filt.output(omega_v, zf)  # Eq. (43)
+                    zf = filt.next_state(omega_v, zf)
+                io = loop.inner.law(x, w_cmd, w_dot, xi, eta)
+                delta = io.delta_rad
+                xi = xi + dt_in * io.xi_dot
+                eta = eta + dt_in * io.eta_dot
+            check_envelope(x, delta, cfg, t)
+            rec.put(t, x, delta, tdot, omega_v, ref.X1r, s1, ref.V_chi_gamma_r)
+            if k == n_steps:
+                break
+            # plant RK4 over [t, t + dt] with held inputs; reference RK4 on the same grid
+            da, dr, de = float(delta[0]), float(delta[1]), float(delta[2])
+            x = _rk4_plant(plant, x, dt, da, dr, de, tdot)
+            seg = cfg.profile.segment_index(t + 0.5 * dt)
+            ref_state = _rk4_ref(refgen, t, ref_state, dt, seg)
+    except F18SilError as exc:
+        diverged, reason = True, str(exc)
+    return rec.result("multirate", diverged, reason)
+
+
+def _rk4_plant(plant: Plant, x: FloatArray, dt: float, da: float, dr: float, de: float, tdot: float) -> FloatArray:
+    f = plant.derivative_list
+    k1 = np.array(f(x, da, dr, de, tdot))
+    k2 = np.array(f(x + 0.5 * dt * k1, da, dr, de, tdot))
+    k3 = np.array(f(x + 0.5 * dt * k2, da, dr, de, tdot))
+    k4 = np.array(f(x + dt * k3, da, dr, de, tdot))
+    return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def _rk4_ref(refgen: ReferenceGenerator, t: float, r: FloatArray, dt: float, seg: int) -> FloatArray:
+    f = refgen.derivative_list
+    k1 = np.array(f(t, r, seg))
+    k2 = np.array(f(t + 0.5 * dt, r + 0.5 * dt * k1, seg))
+    k3 = np.array(f(t + 0.5 * dt, r + 0.5 * dt * k2, seg))
+    k4 = np.array(f(t + dt, r + dt * k3, seg))
+    return r + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+# --- continuous ------------------------------------------------------------------------------------------------------
+# augmented state: plant (13) | reference (12) | outer integrals (4) | xi (3) | eta (3) | Eq. (43) filter state (3)
+_SL_PLANT, _SL_REF, _SL_INT = slice(0, 13), slice(13, 25), slice(25, 29)
+_SL_XI, _SL_ETA, _SL_FILT = slice(29, 32), slice(32, 35), slice(35, 38)
+N_AUG = 38
+
+
+def simulate_continuous(cfg: ClosedLoopConfig) -> RunResult:
+    """The paper's continuous-time closed loop, RK4 at ``rates.continuous_hz`` with the laws in the ODE."""
+    if cfg.accel_source == "measured":
+        raise ParameterError("outer.accel_source = 'measured' is not defined in continuous mode (an algebraic loop "
+                             "through the elevator lift); allowed there: 'design', 'measured_no_surface'")
+    if cfg.inner.omega_v_dot_source != "filter":
+        raise ParameterError("inner.omega_v_dot_source = 'foh' exists only in multirate mode (a sampled-data "
+                             "rate transition); allowed in continuous mode: 'filter'")
+    loop = _Loop(cfg)
+    dt = 1.0 / cfg.rates.continuous_hz
+    n_steps = int(round(cfg.duration_s * cfg.rates.continuous_hz))
+    z = np.zeros(N_AUG)
+    z[_SL_PLANT] = loop.initial_state()
+    z[_SL_REF] = loop.refgen.initial_state(z[IX:IZ + 1])
+    tau = cfg.inner.tau_s
+
+    def laws(t: float, z: FloatArray, seg: int) -> tuple[FloatArray, float, FloatArray, FloatArray, FloatArray,
+                                                         FloatArray]:
+        x = z[_SL_PLANT]
+        ref = loop.refgen.outputs(z[_SL_REF])
+        out = loop.outer.law(x, ref, z[_SL_INT], loop.accel(x, np.zeros(3)))
+        omega_v = out.u_c[1:]
+        w_dot = (omega_v - z[_SL_FILT]) / tau  # Eq. (43)
+        io = loop.inner.law(x, omega_v, w_dot, z[_SL_XI], z[_SL_ETA])
+        dz = np.empty(N_AUG)
+        d = io.delta_rad
+        dz[_SL_PLANT] = loop.plant.derivative_list(x, d[0], d[1], d[2], float(out.u_c[0]))
+        dz[_SL_REF] = loop.refgen.derivative_list(t, z[_SL_REF], seg)
+        dz[_SL_INT] = out.integrand
+        dz[_SL_XI] = io.xi_dot
+        dz[_SL_ETA] = io.eta_dot
+        dz[_SL_FILT] = w_dot
+        return dz, float(out.u_c[0]), omega_v, d, out.s1, ref.X1r
+
+    rec = _Recorder(n_steps + 1)
+    diverged, reason = False, "completed"
+    try:
+        for k in range(n_steps + 1):
+            t = k * dt
+            seg = cfg.profile.segment_index(t + 0.5 * dt)
+            k1, tdot, omega_v, delta, s1, X1r = laws(t, z, seg)
+            x = z[_SL_PLANT]
+            check_envelope(x, delta, cfg, t)
+            rec.put(t, x, delta, tdot, omega_v, X1r, s1, z[_SL_REF][[0, 3, 6]])
+            if k == n_steps:
+                break
+            k2 = laws(t + 0.5 * dt, z + 0.5 * dt * k1, seg)[0]
+            k3 = laws(t + 0.5 * dt, z + 0.5 * dt * k2, seg)[0]
+            k4 = laws(t + dt, z + dt * k3, seg)[0]
+            z = z + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    except F18SilError as exc:
+        diverged, reason = True, str(exc)
+    return rec.result("continuous", diverged, reason)
+
+
+def simulate(cfg: ClosedLoopConfig, mode: str = "multirate") -> RunResult:
+    if mode not in MODES:
+        raise ParameterError(out_of_range("mode", mode, f"one of {MODES}"))
+    return simulate_multirate(cfg) if mode == "multirate" else simulate_continuous(cfg)

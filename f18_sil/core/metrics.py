@@ -1,0 +1,121 @@
+"""Error metrics as the paper reports them, plus what it omits (RMS error, max |beta|, chattering).
+
+Inputs are time histories (as from RunResult or a bag): t [s], position X1 and reference X1r [ft], thrust [lbf],
+deflections [rad] (order a, r, e), beta [rad]. Chattering is the total variation of each deflection per second of
+simulated time [deg/s] computed on the samples given (the plant rate in multirate runs).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+METRIC_KEYS = ("max_abs_error_ft", "final_abs_error_ft", "rms_error_ft", "max_thrust_lbf", "max_abs_deflection_deg",
+               "final_abs_deflection_deg", "chatter_deg_per_s", "max_abs_beta_deg", "t_final_s", "diverged")
+
+#: The seed paper's reported numbers (section "Simulation results"); None where it reports nothing.
+PAPER_RESULTS: dict[str, dict[str, Any]] = {
+    "paper-fc1-turn": {"max_abs_error_ft": [4.6127, 4.7879, 1.8943],
+                       "final_abs_error_ft": [0.2316e-3, 0.6025e-3, 0.4294e-3], "max_thrust_lbf": 19206.0,
+                       "max_abs_deflection_deg": [3.8127, 1.9190, 6.2162],
+                       "final_abs_deflection_deg": [0.0009, 0.0003, 0.0097]},
+    "paper-fc1-helix": {"max_abs_error_ft": [7.1885, 6.7945, 1.6778],
+                        "final_abs_error_ft": [5.1728, 3.5841, 0.0004], "max_thrust_lbf": 23763.0,
+                        "max_abs_deflection_deg": [2.5974, 1.3176, 7.0267],
+                        "final_abs_deflection_deg": [0.5081, 0.2265, 6.1839]},
+    "paper-fc2-turn": {"max_abs_error_ft": [6.9875, 7.2683, 2.5222],
+                       "final_abs_error_ft": [0.2068e-3, 0.1960e-3, 0.5157e-3], "max_thrust_lbf": 16847.0,
+                       "max_abs_deflection_deg": [2.9820, 0.7925, 5.1556],
+                       "final_abs_deflection_deg": [0.0189, 0.0020, 0.8759]},
+    "paper-fc2-helix": {"max_abs_error_ft": [11.3897, 10.9421, 2.2733],
+                        "final_abs_error_ft": [8.0318, 6.4432, 0.0006], "max_thrust_lbf": 20432.0,
+                        "max_abs_deflection_deg": [2.1193, 0.5700, 6.1582],
+                        "final_abs_deflection_deg": [0.4879, 0.0947, 5.7843]},
+}
+
+
+def compute_metrics(t_s: FloatArray, X1_ft: FloatArray, X1r_ft: FloatArray, thrust_lbf: FloatArray,
+                    delta_rad: FloatArray, beta_rad: FloatArray, diverged: bool) -> dict[str, Any]:
+    """The metrics.json dictionary (keys :data:`METRIC_KEYS`; 3-lists in the order x, y, z or a, r, e)."""
+    n = len(t_s)
+    if n == 0:
+        raise ValueError("no samples")
+    err = np.abs(np.asarray(X1_ft) - np.asarray(X1r_ft))
+    d_deg = np.degrees(np.asarray(delta_rad))
+    duration = float(t_s[-1] - t_s[0])
+    tv = np.sum(np.abs(np.diff(d_deg, axis=0)), axis=0) if n > 1 else np.zeros(3)
+
+    def lst(a: FloatArray) -> list[float]:
+        return [float(v) for v in a]
+
+    return {
+        "max_abs_error_ft": lst(err.max(axis=0)),
+        "final_abs_error_ft": lst(err[-1]),
+        "rms_error_ft": lst(np.sqrt(np.mean(err ** 2, axis=0))),
+        "max_thrust_lbf": float(np.max(thrust_lbf)),
+        "max_abs_deflection_deg": lst(np.abs(d_deg).max(axis=0)),
+        "final_abs_deflection_deg": lst(np.abs(d_deg[-1])),
+        "chatter_deg_per_s": lst(tv / duration) if duration > 0 else [0.0, 0.0, 0.0],
+        "max_abs_beta_deg": float(np.degrees(np.max(np.abs(beta_rad)))),
+        "t_final_s": float(t_s[-1]),
+        "diverged": bool(diverged),
+    }
+
+
+def metrics_of_run(result: Any) -> dict[str, Any]:
+    """Metrics of a :class:`f18_sil.core.closed_loop.RunResult`."""
+    x = result.x
+    return compute_metrics(result.t_s, x[:, 0:3], result.X1r_ft, x[:, 12], result.delta_rad, x[:, 8],
+                           result.diverged)
+
+
+def _fmt3(v: list[float] | None) -> str:
+    if v is None:
+        return "-"
+    return ", ".join(_num(x) for x in v)
+
+
+def _num(x: float) -> str:
+    if not math.isfinite(x):
+        return str(x)
+    a = abs(x)
+    return f"{x:.4g}" if (a >= 1e-3 or a == 0.0) else f"{x:.3e}"
+
+
+ROWS = (("max |E_r| (x, y, z) [ft]", "max_abs_error_ft"), ("final |E_r| (x, y, z) [ft]", "final_abs_error_ft"),
+        ("RMS |E_r| (x, y, z) [ft]", "rms_error_ft"), ("max T_x [lbf]", "max_thrust_lbf"),
+        ("max |delta| (a, r, e) [deg]", "max_abs_deflection_deg"),
+        ("final |delta| (a, r, e) [deg]", "final_abs_deflection_deg"),
+        ("chatter (a, r, e) [deg/s]", "chatter_deg_per_s"), ("max |beta| [deg]", "max_abs_beta_deg"),
+        ("t_final [s]", "t_final_s"), ("diverged", "diverged"))
+
+
+def metrics_table(columns: dict[str, dict[str, Any] | None], markdown: bool = False) -> str:
+    """A table with one row per metric and one column per run (e.g. {"paper": ..., "ours": ...})."""
+    header = ["metric"] + list(columns)
+    rows = []
+    for label, key in ROWS:
+        row = [label]
+        for col in columns.values():
+            v = None if col is None else col.get(key)
+            if v is None:
+                row.append("-")
+            elif isinstance(v, bool):
+                row.append("yes" if v else "no")
+            elif isinstance(v, list):
+                row.append(_fmt3(v))
+            else:
+                row.append(_num(float(v)))
+        rows.append(row)
+    if markdown:
+        lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        lines += ["| " + " | ".join(r) + " |" for r in rows]
+        return "\n".join(lines)
+    widths = [max(len(r[i]) for r in rows + [header]) for i in range(len(header))]
+    fmt = "  ".join(f"{{:<{w}}}" for w in widths)
+    return "\n".join([fmt.format(*header), fmt.format(*["-" * w for w in widths])] + [fmt.format(*r) for r in rows])

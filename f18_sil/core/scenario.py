@@ -1,0 +1,294 @@
+"""Scenarios are data: a YAML document, validated against the schema below, resolved into a ClosedLoopConfig.
+
+Every key is optional except where a preset sets it; unknown keys are refused at every level. ``--set a.b=value``
+overrides a dotted path (the value is parsed as YAML: numbers, booleans, lists). See docs/SCENARIOS.md.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from f18_inner_ctrl.core.inner import OMEGA_V_DOT_SOURCES, InnerGains
+from f18_outer_ctrl.core.smc import OuterGains
+from f18_refgen.core.reference import CommandProfile, CommandSegment
+from f18_sil.core.closed_loop import ACCEL_SOURCES, MODES, ClosedLoopConfig, Rates
+from f18_sil.core.errors import F18SilError, ScenarioError, out_of_range
+from f18_sim.core.derivation import derive_params
+from f18_sim.core.eom import PlantOptions
+from f18_sim.core.params import AERO_COEFFICIENTS, M_ALPHA_CHOICES, F18Params, load_params
+
+PRESETS = ("paper-fc1-turn", "paper-fc1-helix", "paper-fc2-turn", "paper-fc2-helix")
+
+#: The aerodynamic derivatives of Eq. (3) that the paper's design model gets wrong ("off-nominal values of the
+#: aerodynamic derivatives"); the trim coefficients C_L0, C_D0 are fixed by the known trim (lift = weight).
+DEFAULT_UNCERTAIN = ["C_Lalpha", "C_LV", "C_Dalpha", "C_DV", "C_Qbeta", "C_QV"]
+
+# schema: key -> (type, range check or allowed values, default). Types: float, int, bool, str, list, dict.
+_NUM = (float, int)
+
+
+def _rng(lo: float | None = None, hi: float | None = None, lo_open: bool = True, hi_open: bool = False):
+    def check(v: float) -> bool:
+        ok = True
+        if lo is not None:
+            ok &= v > lo if lo_open else v >= lo
+        if hi is not None:
+            ok &= v < hi if hi_open else v <= hi
+        return ok
+
+    lb = "(" if lo_open else "["
+    rb = ")" if hi_open else "]"
+    desc = f"{lb}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{rb}"
+    return check, desc
+
+
+SCHEMA: dict[str, Any] = {
+    "name": (str, None, "custom"),
+    "description": (str, None, ""),
+    "duration_s": (_NUM, _rng(0.0, 3600.0), 80.0),
+    "mode": (str, MODES, "multirate"),
+    "flight_condition": {
+        "preset": (str, None, "FC1"),
+        "altitude_ft": (_NUM, _rng(0.0, 65617.0, lo_open=False), None),
+        "mach": (_NUM, _rng(0.1, 0.95, lo_open=False), None),
+    },
+    "params": {
+        "file": (str, None, None),
+        "m_alpha": (str, M_ALPHA_CHOICES, "model"),
+        "surface_forces": (bool, None, True),
+        "extra_surface_forces": (bool, None, False),
+    },
+    "maneuver": {
+        "type": (str, ("turn", "helix", "piecewise"), "turn"),
+        "t_start_s": (_NUM, _rng(0.0, 3600.0, lo_open=False), 10.0),
+        "dV_ft_s": (_NUM, _rng(-300.0, 300.0), 50.0),
+        "chi_deg": (_NUM, _rng(-720.0, 720.0), 180.0),
+        "gamma_deg": (_NUM, _rng(-80.0, 80.0, hi_open=True), 20.0),
+        "chi_rate_deg_s": (_NUM, _rng(-30.0, 30.0), 6.0),
+        "segments": (list, None, None),
+    },
+    "reference": {
+        "lambda_V_per_s": (_NUM, _rng(0.0, 10.0), 0.2),
+        "lambda_chi_per_s": (_NUM, _rng(0.0, 10.0), 0.2),
+        "lambda_gamma_per_s": (_NUM, _rng(0.0, 10.0), 0.2),
+    },
+    "rates": {
+        "plant_hz": (_NUM, _rng(1000.0, 100000.0, lo_open=False), 1000.0),
+        "inner_hz": (_NUM, _rng(0.0, 100000.0), 500.0),
+        "outer_hz": (_NUM, _rng(0.0, 100000.0), 50.0),
+        "continuous_hz": (_NUM, _rng(100.0, 100000.0, lo_open=False), 2000.0),
+    },
+    "outer": {
+        "k_v0": (_NUM, _rng(0.0), 3.375), "k_v1": (_NUM, _rng(0.0), 6.75), "k_v2": (_NUM, _rng(0.0), 4.5),
+        "k_b0": (_NUM, _rng(0.0), 1.5), "K1": (_NUM, _rng(0.0, lo_open=False), 1.5), "K2": (_NUM, _rng(0.0), 1.5),
+        "eps_x": (_NUM, _rng(0.0), 0.5), "eps_y": (_NUM, _rng(0.0), 0.5), "eps_z": (_NUM, _rng(0.0), 0.5),
+        "eps_beta": (_NUM, _rng(0.0), 0.1),
+        "accel_source": (str, ACCEL_SOURCES, "measured_no_surface"),
+    },
+    "inner": {
+        "l1": (_NUM, _rng(0.0), 1.0), "l2": (_NUM, _rng(0.0), 1.2), "l3": (_NUM, _rng(0.0), 1.3),
+        "mu1": (_NUM, _rng(0.0, 1.0, hi_open=True), 6 / 7), "mu2": (_NUM, _rng(0.0, 1.0, hi_open=True), 6 / 7),
+        "mu3": (_NUM, _rng(0.0, 1.0, hi_open=True), 6 / 7),
+        "L_p": (_NUM, _rng(0.0), 0.2), "eps": (_NUM, _rng(0.0), 0.001), "tau_s": (_NUM, _rng(0.0), 0.005),
+        "f_omega_nominal": (bool, None, False),
+        "omega_v_dot_source": (str, OMEGA_V_DOT_SOURCES, "filter"),
+    },
+    "uncertainty": {
+        "factor": (_NUM, _rng(0.0, 10.0), 0.3),
+        "coefficients": (list, None, DEFAULT_UNCERTAIN),
+        "inner_factor": (_NUM, _rng(0.0, 10.0), 1.0),
+        "inner_coefficients": (list, None, ["l_delta_a", "l_delta_r", "m_delta_e", "n_delta_a", "n_delta_r"]),
+    },
+}
+
+_SEGMENT_KEYS = {"t_start_s", "V_ft_s", "dV_ft_s", "chi_deg", "chi_rate_deg_s", "gamma_deg"}
+
+
+def _defaults(schema: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in schema.items():
+        out[k] = _defaults(v) if isinstance(v, dict) else copy.deepcopy(v[2])
+    return out
+
+
+def _validate(doc: Any, schema: dict[str, Any], path: str) -> None:
+    if not isinstance(doc, dict):
+        raise ScenarioError(f"{path or 'scenario'} must be a mapping, got {type(doc).__name__}")
+    for k, v in doc.items():
+        where = f"{path}.{k}" if path else str(k)
+        if k not in schema:
+            raise ScenarioError(f"unknown scenario key {where!r}; allowed here: {sorted(schema)}")
+        spec = schema[k]
+        if isinstance(spec, dict):
+            _validate(v, spec, where)
+            continue
+        typ, check, _default = spec
+        if v is None:
+            continue
+        if typ is _NUM:
+            if isinstance(v, bool) or not isinstance(v, _NUM) or not math.isfinite(float(v)):
+                raise ScenarioError(out_of_range(where, v, "a finite number" + (f" in {check[1]}" if check else "")))
+            if check and not check[0](float(v)):
+                raise ScenarioError(out_of_range(where, v, check[1]))
+        elif not isinstance(v, typ):
+            raise ScenarioError(out_of_range(where, v, f"a {typ.__name__}"))
+        elif isinstance(check, tuple) and v not in check:
+            raise ScenarioError(out_of_range(where, v, f"one of {list(check)}"))
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else copy.deepcopy(v)
+    return out
+
+
+def preset_path(name: str) -> Path:
+    return Path(str(resources.files("f18_sil") / "scenarios" / f"{name}.yaml"))
+
+
+def read_scenario(source: str) -> dict[str, Any]:
+    """A preset name or a YAML file path -> the raw (validated, unresolved) document."""
+    path = preset_path(source) if source in PRESETS else Path(source)
+    if not path.is_file():
+        raise ScenarioError(f"scenario {source!r} is neither a preset ({', '.join(PRESETS)}) nor a readable file")
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"scenario file {str(path)!r} is not valid YAML: {exc}") from exc
+    doc = doc or {}
+    _validate(doc, SCHEMA, "")
+    return doc
+
+
+def apply_overrides(doc: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    """Apply ``key.path=value`` strings (value parsed as YAML)."""
+    out = copy.deepcopy(doc)
+    for item in overrides:
+        if "=" not in item:
+            raise ScenarioError(f"--set {item!r}: expected key.path=value")
+        key, raw = item.split("=", 1)
+        parts = key.strip().split(".")
+        node_schema: Any = SCHEMA
+        node = out
+        for i, part in enumerate(parts):
+            if not isinstance(node_schema, dict) or part not in node_schema:
+                allowed = sorted(node_schema) if isinstance(node_schema, dict) else []
+                raise ScenarioError(f"--set {key!r}: unknown key {'.'.join(parts[:i + 1])!r}; allowed: {allowed}")
+            node_schema = node_schema[part]
+            if i < len(parts) - 1:
+                node = node.setdefault(part, {})
+        if isinstance(node_schema, dict):
+            raise ScenarioError(f"--set {key!r}: is a section; set one of its keys {sorted(node_schema)}")
+        try:
+            node[parts[-1]] = yaml.safe_load(raw)
+        except yaml.YAMLError as exc:
+            raise ScenarioError(f"--set {key!r}: value {raw!r} is not valid YAML") from exc
+    _validate(out, SCHEMA, "")
+    return out
+
+
+def resolve(doc: dict[str, Any]) -> dict[str, Any]:
+    """The document with every default filled in (what actually runs; written beside every result)."""
+    _validate(doc, SCHEMA, "")
+    return _merge(_defaults(SCHEMA), doc)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    mode: str
+    resolved: dict[str, Any]
+    config: ClosedLoopConfig
+    flight_condition: str  # FC1, FC2 or a derived name
+
+
+def _truth_params(r: dict[str, Any]) -> F18Params:
+    fc, pr = r["flight_condition"], r["params"]
+    if fc["altitude_ft"] is not None or fc["mach"] is not None:
+        if fc["altitude_ft"] is None or fc["mach"] is None:
+            raise ScenarioError("flight_condition: give both altitude_ft and mach, or a preset")
+        if pr["file"] is not None:
+            raise ScenarioError("params.file with flight_condition.altitude_ft/mach: a file holds its own trims; "
+                                "use flight_condition.preset to pick one")
+        return derive_params(float(fc["altitude_ft"]), float(fc["mach"]), pr["m_alpha"])
+    return load_params(pr["file"], fc["preset"], pr["m_alpha"])
+
+
+def _profile(r: dict[str, Any], V0: float) -> CommandProfile:
+    m = r["maneuver"]
+    t0 = float(m["t_start_s"])
+    if m["type"] == "piecewise":
+        segs = m["segments"]
+        if not segs:
+            raise ScenarioError("maneuver.segments: a piecewise maneuver needs at least one segment")
+        out = []
+        for i, s in enumerate(segs):
+            if not isinstance(s, dict) or set(s) - _SEGMENT_KEYS:
+                raise ScenarioError(f"maneuver.segments[{i}]: a mapping with keys from {sorted(_SEGMENT_KEYS)}")
+            if ("V_ft_s" in s) == ("dV_ft_s" in s):
+                raise ScenarioError(f"maneuver.segments[{i}]: give exactly one of V_ft_s, dV_ft_s")
+            V = float(s["V_ft_s"]) if "V_ft_s" in s else V0 + float(s["dV_ft_s"])
+            out.append(CommandSegment(float(s.get("t_start_s", 0.0)), V, math.radians(float(s.get("chi_deg", 0.0))),
+                                      math.radians(float(s.get("chi_rate_deg_s", 0.0))),
+                                      math.radians(float(s.get("gamma_deg", 0.0)))))
+        return CommandProfile(out)
+    first = CommandSegment(0.0, V0, 0.0, 0.0, 0.0)
+    g = math.radians(float(m["gamma_deg"]))
+    if m["type"] == "turn":
+        second = CommandSegment(t0, V0 + float(m["dV_ft_s"]), math.radians(float(m["chi_deg"])), 0.0, g)
+    else:
+        second = CommandSegment(t0, V0 + float(m["dV_ft_s"]), 0.0, math.radians(float(m["chi_rate_deg_s"])), g)
+    return CommandProfile([first, second] if t0 > 0.0 else [second])
+
+
+def build(doc: dict[str, Any]) -> Scenario:
+    """Resolve and turn a scenario document into a runnable configuration; every error is a ScenarioError."""
+    r = resolve(doc)
+    try:
+        truth = _truth_params(r)
+        u = r["uncertainty"]
+        for k in ("coefficients", "inner_coefficients"):
+            bad = [c for c in u[k] if c not in AERO_COEFFICIENTS]
+            if bad:
+                raise ScenarioError(out_of_range(f"uncertainty.{k}", bad, f"names from {list(AERO_COEFFICIENTS)}"))
+        nominal_outer = truth.scaled(float(u["factor"]), u["coefficients"])
+        nominal_inner = truth.scaled(float(u["inner_factor"]), u["inner_coefficients"])
+        o, i = r["outer"], r["inner"]
+        outer = OuterGains(k_v0=float(o["k_v0"]), k_v1=float(o["k_v1"]), k_v2=float(o["k_v2"]),
+                           k_b0=float(o["k_b0"]), K1=float(o["K1"]), K2=float(o["K2"]),
+                           eps=(float(o["eps_x"]), float(o["eps_y"]), float(o["eps_z"]), float(o["eps_beta"])))
+        inner = InnerGains(l=(float(i["l1"]), float(i["l2"]), float(i["l3"])),
+                           mu=(float(i["mu1"]), float(i["mu2"]), float(i["mu3"])), L_p=float(i["L_p"]),
+                           eps=float(i["eps"]), tau_s=float(i["tau_s"]), f_omega_nominal=bool(i["f_omega_nominal"]),
+                           omega_v_dot_source=i["omega_v_dot_source"])
+        ra = r["rates"]
+        rates = Rates(float(ra["plant_hz"]), float(ra["inner_hz"]), float(ra["outer_hz"]), float(ra["continuous_hz"]))
+        ref = r["reference"]
+        cfg = ClosedLoopConfig(
+            truth=truth, nominal_outer=nominal_outer, nominal_inner=nominal_inner,
+            profile=_profile(r, truth.V0_ft_s), duration_s=float(r["duration_s"]), outer=outer, inner=inner,
+            rates=rates,
+            ref_lambdas_per_s=(float(ref["lambda_V_per_s"]), float(ref["lambda_chi_per_s"]),
+                               float(ref["lambda_gamma_per_s"])),
+            plant_options=PlantOptions(bool(r["params"]["surface_forces"]), bool(r["params"]["extra_surface_forces"])),
+            accel_source=o["accel_source"])
+    except ScenarioError:
+        raise
+    except F18SilError as exc:  # ParameterError from a dataclass: same message, scenario error class
+        raise ScenarioError(str(exc)) from exc
+    return Scenario(r["name"], r["mode"], r, cfg, truth.name)
+
+
+def load(source: str, overrides: list[str] | None = None, mode: str | None = None) -> Scenario:
+    doc = apply_overrides(read_scenario(source), overrides or [])
+    if mode is not None:
+        doc = apply_overrides(doc, [f"mode={mode}"])
+    return build(doc)
