@@ -1,0 +1,31 @@
+# Two commands on a fresh machine: `make run` (the main job) and `make test` (the suite).
+PY ?= python3.11
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: run test venv clean study
+
+$(BIN)/python:
+	@command -v $(PY) >/dev/null 2>&1 || { echo "need $(PY) (Python 3.11)"; exit 2; }
+	$(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+
+$(STAMP): pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install -q -e '.[test]'
+	@touch $(STAMP)
+
+venv: $(STAMP)
+
+# The main job: a paper maneuver, in-process until the ROS 2 graph lands (issue 3).
+run: $(STAMP)
+	$(BIN)/f18-sil simulate paper-fc1-turn --out bags/paper-fc1-turn-$$(date +%Y%m%dT%H%M%S)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+study: $(STAMP)
+	$(BIN)/python scripts/reproduce_paper.py
+
+clean:
+	rm -rf $(VENV) build *.egg-info

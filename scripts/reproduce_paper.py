@@ -1,0 +1,164 @@
+#!/usr/bin/env python3
+"""Reproduce the paper's study and write docs/RESULTS.md (with figures in docs/figures/).
+
+For each of the four paper cases: the paper's numbers; ours in continuous mode and in multirate mode at the paper's
+setting (design-model factor 0.3, Eq. 43 filter); multirate with the first-order-hold rate transition (ERRATA E14);
+then an uncertainty sweep (design-model factor 0.3 to 1.7 in steps of 0.2) in multirate with both rate transitions.
+Runs use both cores (one process per run). Takes about 20 minutes on the 2-core reference machine.
+
+Usage: python scripts/reproduce_paper.py [--quick] [--jobs N] [--out docs]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from f18_sil.core import scenario as sc  # noqa: E402
+from f18_sil.core.closed_loop import simulate  # noqa: E402
+from f18_sil.core.metrics import PAPER_RESULTS, metrics_of_run, metrics_table  # noqa: E402
+
+CASES = ("paper-fc1-turn", "paper-fc1-helix", "paper-fc2-turn", "paper-fc2-helix")
+FACTORS = (0.3, 0.5, 0.7, 0.9, 1.1, 1.3, 1.5, 1.7)
+# Acceptance of issue 2: bounded, max error within 10 ft, final turn error below 0.01 ft, deflection limits [deg]
+LIMITS_DEG = {"delta_a": (-25.0, 25.0), "delta_r": (-30.0, 30.0), "delta_e": (-24.0, 10.5)}
+
+
+def run_one(job: tuple[str, list[str], str, bool]) -> dict:
+    case, overrides, mode, keep_series = job
+    scen = sc.load(case, overrides, mode)
+    t0 = time.perf_counter()
+    res = simulate(scen.config, scen.mode)
+    wall = time.perf_counter() - t0
+    m = metrics_of_run(res)
+    d = np.degrees(res.delta_rad)
+    out = {"case": case, "overrides": overrides, "mode": mode, "metrics": m, "wall_s": wall, "reason": res.reason,
+           "delta_range_deg": [[float(d[:, i].min()), float(d[:, i].max())] for i in range(3)]}
+    if keep_series:
+        from f18_sil.plots import plot_run
+
+        tag = f"{case}_{mode}_{'_'.join(o.replace('=', '-').split('.')[-1] for o in overrides) or 'paper'}"
+        out["figures"] = [str(p.relative_to(ROOT)) for p in plot_run(res.as_arrays(), ROOT / "docs" / "figures",
+                                                                     tag, max_points=4000)]
+    return out
+
+
+def accepted(r: dict) -> tuple[bool, str]:
+    m = r["metrics"]
+    why = []
+    if m["diverged"]:
+        why.append("diverged")
+    if max(m["max_abs_error_ft"]) > 10.0:
+        why.append(f"max error {max(m['max_abs_error_ft']):.3g} ft > 10")
+    if r["case"].endswith("turn") and max(m["final_abs_error_ft"]) >= 0.01:
+        why.append(f"final error {max(m['final_abs_error_ft']):.3g} ft >= 0.01")
+    for (name, (lo, hi)), (dmin, dmax) in zip(LIMITS_DEG.items(), r["delta_range_deg"]):
+        if dmin < lo or dmax > hi:
+            why.append(f"{name} range [{dmin:.3g}, {dmax:.3g}] beyond [{lo}, {hi}] deg")
+    return (not why), "; ".join(why) or "meets all bounds"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="20 s runs, for a smoke test of the script")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", default=str(ROOT / "docs"))
+    ap.add_argument("--from-json", action="store_true", help="re-render RESULTS.md from OUT/results.json, no runs")
+    args = ap.parse_args()
+    if args.from_json:
+        data = json.loads((Path(args.out) / "results.json").read_text())
+        write_markdown(data["runs"], Path(args.out) / "RESULTS.md", data["elapsed_s"], data["quick"])
+        return 0
+    base = ["duration_s=20"] if args.quick else []
+    foh = ["inner.omega_v_dot_source=foh"]
+    jobs = []
+    for case in CASES:
+        jobs.append((case, base, "continuous", True))
+        jobs.append((case, base, "multirate", True))
+        jobs.append((case, base + foh, "multirate", True))
+        for f in FACTORS:
+            jobs.append((case, base + [f"uncertainty.factor={f}"] + foh, "multirate", False))
+            jobs.append((case, base + [f"uncertainty.factor={f}"], "multirate", False))
+    t0 = time.time()
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        results = list(pool.map(run_one, jobs))
+    elapsed = time.time() - t0
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps({"runs": results, "elapsed_s": elapsed, "quick": args.quick},
+                                                 indent=1))
+    write_markdown(results, out / "RESULTS.md", elapsed, args.quick)
+    print(f"{len(results)} runs in {elapsed:.0f} s; wrote {out / 'RESULTS.md'}")
+    return 0
+
+
+def _find(results, case, mode, overrides):
+    for r in results:
+        if r["case"] == case and r["mode"] == mode and [o for o in r["overrides"] if not o.startswith("duration")] \
+                == overrides:
+            return r
+    return None
+
+
+def write_markdown(results: list[dict], path: Path, elapsed: float, quick: bool) -> None:
+    foh = ["inner.omega_v_dot_source=foh"]
+    L = ["# Results: the paper's study reproduced", "",
+         f"Generated by `scripts/reproduce_paper.py` on {time.strftime('%Y-%m-%d')} ({platform.machine()}, "
+         f"{platform.python_version()}, {len(results)} runs in {elapsed:.0f} s on 2 processes)"
+         + (" -- QUICK 20 s RUNS, not the study" if quick else "") + ".", "",
+         "Every number below was measured by that script; rerun it to regenerate this file.", ""]
+    L += open(ROOT / "docs" / "RESULTS_preamble.md").read().splitlines() + [""]
+    for case in CASES:
+        L += [f"## {case}", ""]
+        cols = {"paper": PAPER_RESULTS[case]}
+        rows = [("continuous, paper setting", _find(results, case, "continuous", [])),
+                ("multirate, paper setting", _find(results, case, "multirate", [])),
+                ("multirate, FOH", _find(results, case, "multirate", foh))]
+        for label, r in rows:
+            if r:
+                cols[label] = r["metrics"]
+        L += [metrics_table(cols, markdown=True), ""]
+        for label, r in rows:
+            if r:
+                ok, why = accepted(r)
+                L.append(f"- {label}: {'ACCEPTED' if ok else 'not accepted'} ({why}); end: {r['reason'][:160]}; "
+                         f"wall {r['wall_s']:.1f} s")
+        L.append("")
+        for label, r in rows:
+            if r and r.get("figures"):
+                L.append(f"{label}: " + " ".join(f"[{Path(f).name}](figures/{Path(f).name})" for f in r["figures"]))
+        L += ["", f"### Uncertainty sweep, {case} (multirate)", "",
+              "| factor | rate transition | diverged | max error x, y, z [ft] | final error x, y, z [ft] | "
+              "peak deflection a, r, e [deg] | chatter a, r, e [deg/s] | accepted |", "|---|---|---|---|---|---|---|---|"]
+        for f in FACTORS:
+            for tr, ov in (("FOH", [f"uncertainty.factor={f}"] + foh), ("Eq. 43 filter", [f"uncertainty.factor={f}"])):
+                r = _find(results, case, "multirate", ov)
+                if not r:
+                    continue
+                m = r["metrics"]
+                ok, why = accepted(r)
+                L.append(f"| {f} | {tr} | {'yes at %.2f s' % m['t_final_s'] if m['diverged'] else 'no'} | "
+                         + " | ".join(", ".join(f"{v:.3g}" for v in m[k]) for k in
+                                      ("max_abs_error_ft", "final_abs_error_ft", "max_abs_deflection_deg",
+                                       "chatter_deg_per_s"))
+                         + f" | {'yes' if ok else 'no: ' + why} |")
+        holding = [f for f in FACTORS if accepted(_find(results, case, "multirate",
+                                                        [f"uncertainty.factor={f}"] + foh))[0]]
+        L += ["", f"Factors accepted with FOH: {holding or 'none'}; smallest (largest uncertainty): "
+              f"{min(holding) if holding else 'none'}.", ""]
+    path.write_text("\n".join(L) + "\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

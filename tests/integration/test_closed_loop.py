@@ -1,0 +1,57 @@
+"""Short closed-loop runs (15 s of the FC1 turn: trim, then the first 5 s of the maneuver) in both modes.
+
+Bounds are those the study measures over 80 s at the same setting (docs/RESULTS.md), with margin: a run that stays
+within them here tracks as documented; the long runs belong to scripts/reproduce_paper.py."""
+
+import numpy as np
+import pytest
+
+from f18_sil.core import scenario as sc
+from f18_sil.core.closed_loop import simulate
+from f18_sil.core.metrics import metrics_of_run
+
+
+def _run(overrides, mode):
+    s = sc.load("paper-fc1-turn", ["duration_s=15"] + overrides, mode)
+    return simulate(s.config, s.mode)
+
+
+def test_multirate_foh_tracks_within_bounds():
+    r = _run(["uncertainty.factor=0.7", "inner.omega_v_dot_source=foh"], "multirate")
+    m = metrics_of_run(r)
+    assert not r.diverged and r.t_final_s == 15.0
+    assert max(m["max_abs_error_ft"]) < 1.0
+    assert max(m["max_abs_deflection_deg"]) < 8.0
+    assert max(m["chatter_deg_per_s"]) < 5.0
+    assert m["max_abs_beta_deg"] < 0.1
+
+
+def test_continuous_tracks_within_bounds():
+    r = _run(["uncertainty.factor=0.7", "rates.continuous_hz=1000"], "continuous")
+    m = metrics_of_run(r)
+    assert not r.diverged and r.t_final_s == 15.0
+    assert max(m["max_abs_error_ft"]) < 1.0
+    assert max(m["max_abs_deflection_deg"]) < 25.0
+
+
+def test_multirate_is_deterministic():
+    a = _run(["duration_s=3", "uncertainty.factor=1.0"], "multirate")
+    b = _run(["duration_s=3", "uncertainty.factor=1.0"], "multirate")
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.delta_rad, b.delta_rad)
+
+
+def test_paper_setting_in_multirate_ends_diverged_with_a_reason():
+    """The literal paper setting (0.3x, Eq. 43 filter) at 50/500 Hz diverges in our surrogate (docs/RESULTS.md):
+    the run must end in a defined state that names the quantity, with finite histories up to there."""
+    r = _run([], "multirate")
+    assert r.diverged and "exceeds the envelope limit" in r.reason
+    assert r.t_final_s < 15.0 and np.all(np.isfinite(r.x))
+    assert metrics_of_run(r)["diverged"] is True
+
+
+def test_bad_mode_combinations_are_refused():
+    from f18_sil.core.errors import ParameterError
+
+    s = sc.load("paper-fc1-turn", ["inner.omega_v_dot_source=foh"], "continuous")
+    with pytest.raises(ParameterError, match="omega_v_dot_source"):
+        simulate(s.config, s.mode)

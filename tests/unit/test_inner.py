@@ -1,0 +1,87 @@
+"""Inner laws: finite-time convergence of Eq. (33) against its closed form; super-twisting rejects disturbances with
+|dg/dt| <= L_p (property-based); sat and signed powers on edge values."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from f18_inner_ctrl.core.inner import (DerivativeFilter, InnerGains, homogeneity_law, sat_vec, signed_power,
+                                       super_twisting)
+from f18_sil.core.errors import ParameterError
+
+
+def test_homogeneity_reaches_zero_at_the_analytic_time():
+    """1-D y' = -l sgn(y)|y|^mu: y(t) = (|y0|^(1-mu) - l (1-mu) t)^(1/(1-mu)), zero at T = |y0|^(1-mu)/(l(1-mu)).
+    RK4 at 1e-4 s with a 1e-12 boundary layer (so that sat is sgn here) against the closed form: 1e-6 relative."""
+    l, mu, y0 = 1.2, 6.0 / 7.0, 0.5
+    g = InnerGains(l=(l, l, l), mu=(mu, mu, mu), eps=1e-12)
+    T = y0 ** (1 - mu) / (l * (1 - mu))
+    dt = 1e-4
+    y = np.array([y0, -y0, 0.25 * y0])
+    f = lambda v: homogeneity_law(v, g)  # noqa: E731
+    for k in range(int(0.9 * T / dt)):
+        k1 = f(y); k2 = f(y + 0.5 * dt * k1); k3 = f(y + 0.5 * dt * k2); k4 = f(y + dt * k3)  # noqa: E702
+        y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        t = (k + 1) * dt
+        if k % 2000 == 0:
+            exact = (y0 ** (1 - mu) - l * (1 - mu) * t) ** (1 / (1 - mu))
+            assert y[0] == pytest.approx(exact, rel=1e-6)
+            assert y[1] == pytest.approx(-exact, rel=1e-6)  # odd symmetry: negative bases are exact
+    T3 = (0.25 * y0) ** (1 - mu) / (l * (1 - mu))
+    assert T3 < 0.9 * T and abs(y[2]) < 1e-6  # the smaller initial error reached zero first, and stayed
+
+
+@settings(max_examples=10, deadline=None)
+@given(amp=st.floats(0.05, 0.5), w_frac=st.floats(0.05, 1.0), phase=st.floats(0, 2 * math.pi),
+       s0=st.floats(-0.05, 0.05))
+def test_super_twisting_rejects_bounded_rate_disturbance(amp, w_frac, phase, s0):
+    """s' = g(t) + u_r with g = A sin(w t + phi) and A w = w_frac L_p <= L_p (Eq. 41). After the reaching phase the
+    error stays within the boundary-layer band: |s| <= 0.01 (ten boundary layers) over the last 20 s of 60 s,
+    while the disturbance itself would drift s by up to 2A/w."""
+    g = InnerGains()
+    w = w_frac * g.L_p / amp
+    dt = 1e-3
+    s, eta = np.array([s0]), np.array([0.0])
+    worst = 0.0
+    for k in range(60000):
+        t = k * dt
+        u_r, eta_dot = super_twisting(s, eta, g)
+        s = s + dt * (amp * math.sin(w * t + phase) + u_r)
+        eta = eta + dt * eta_dot
+        if t > 40.0:
+            worst = max(worst, abs(float(s[0])))
+    assert worst <= 0.01
+
+
+def test_sat_and_signed_power_edges():
+    s = np.array([np.nan, np.inf, -np.inf, 0.0, 5e-4, -2.0])
+    out = sat_vec(s, 1e-3)
+    assert math.isnan(out[0])  # a nan is never turned into a hard-over
+    np.testing.assert_array_equal(out[1:], [1.0, -1.0, 0.0, 0.5, -1.0])
+    np.testing.assert_array_equal(signed_power(np.array([-8.0, 8.0]), 1.0 / 3.0), [2.0, 2.0])
+    assert np.all(np.isfinite(homogeneity_law(np.array([-1e-300, -3.0, 3.0]), InnerGains())))
+
+
+def test_derivative_filter_ramp():
+    """Eq. (43) on a ramp of slope c settles to c (the exact ZOH discretisation, tau = 5 ms, 2 ms steps)."""
+    f = DerivativeFilter(0.005, 0.002)
+    z = np.zeros(1)
+    c = 0.3
+    for k in range(200):
+        u = np.array([c * k * 0.002])
+        out = f.output(u, z)
+        z = f.next_state(u, z)
+    # steady state of the sampled filter on a ramp: c * dt / (tau * alpha) (exactly, for this discretisation)
+    assert out[0] == pytest.approx(c * 0.002 / (0.005 * f.alpha), rel=1e-9)
+    assert out[0] == pytest.approx(c, rel=0.25)
+
+
+@pytest.mark.parametrize("kw,field", [({"L_p": 0.0}, "L_p"), ({"mu": (0.5, 1.0, 0.5)}, "mu"),
+                                      ({"eps": -1.0}, "eps"), ({"tau_s": 0.0}, "tau_s"),
+                                      ({"omega_v_dot_source": "magic"}, "omega_v_dot_source")])
+def test_bad_inner_gains(kw, field):
+    with pytest.raises(ParameterError, match=field):
+        InnerGains(**kw)

@@ -1,0 +1,59 @@
+"""Reference generator: Eq. (44) step response in closed form; X1r derivatives against finite differences."""
+
+import math
+
+import numpy as np
+import pytest
+
+from f18_refgen.core.reference import CommandProfile, CommandSegment, ReferenceGenerator
+from f18_sil.core.closed_loop import _rk4_ref
+from f18_sil.core.errors import ScenarioError
+
+
+def run(gen, r0, t_end, dt=1e-3):
+    r, out = r0, [r0]
+    for k in range(int(round(t_end / dt))):
+        t = k * dt
+        r = _rk4_ref(gen, t, r, dt, gen.profile.segment_index(t + 0.5 * dt))
+        out.append(r)
+    return np.array(out)
+
+
+def test_filter_step_response_closed_form():
+    """(s+l)^3 y = l^3 u, step of size A at t0: y = A (1 - e^{-l tau} (1 + l tau + (l tau)^2 / 2)); tol 1e-9."""
+    V0, lam, t0 = 700.0, 0.2, 10.0
+    gen = ReferenceGenerator(CommandProfile.paper_turn(V0, t0), (lam, lam, lam))
+    traj = run(gen, gen.initial_state([0.0, 0.0, -30000.0]), 40.0)
+    t = np.arange(len(traj)) * 1e-3
+    tau = np.clip(t - t0, 0.0, None)
+    shape = 1 - np.exp(-lam * tau) * (1 + lam * tau + (lam * tau) ** 2 / 2)
+    np.testing.assert_allclose(traj[:, 0], V0 + 50.0 * shape, atol=1e-9)
+    np.testing.assert_allclose(traj[:, 3], math.pi * shape, atol=1e-11)
+    np.testing.assert_allclose(traj[:, 6], math.radians(20.0) * shape, atol=1e-11)
+
+
+@pytest.mark.parametrize("profile", ["turn", "helix"])
+def test_reference_derivatives_match_finite_differences(profile):
+    V0 = 700.0
+    prof = CommandProfile.paper_turn(V0) if profile == "turn" else CommandProfile.paper_helix(V0)
+    gen = ReferenceGenerator(prof)
+    dt = 1e-3
+    traj = run(gen, gen.initial_state([0.0, 0.0, -30000.0]), 30.0, dt)
+    for k in (12000, 18000, 25000):
+        outs = [gen.outputs(traj[k + j]) for j in (-1, 0, 1)]
+        X, Xd, Xdd, Xddd = outs[1].X1r, outs[1].X1r_d, outs[1].X1r_dd, outs[1].X1r_ddd
+        # a central difference errs by dt^2/6 |X^(n+2)| = 1.7e-7 |X^(n+2)|, about 3e-6 here (|X^(n+2)| < 20 in
+        # these units); 1e-5 absolute is above that and far below the signals (|X'''| ~ 1e-2 .. 1e1)
+        np.testing.assert_allclose((outs[2].X1r - outs[0].X1r) / (2 * dt), Xd, atol=1e-5)
+        np.testing.assert_allclose((outs[2].X1r_d - outs[0].X1r_d) / (2 * dt), Xdd, atol=1e-5)
+        np.testing.assert_allclose((outs[2].X1r_dd - outs[0].X1r_dd) / (2 * dt), Xddd, atol=1e-5)
+        assert np.max(np.abs(Xddd)) > 1e-2 and X.shape == (3,)
+
+
+def test_bad_profiles():
+    with pytest.raises(ScenarioError, match="t_start_s"):
+        CommandProfile([CommandSegment(1.0, 700.0, 0.0, 0.0, 0.0)])
+    with pytest.raises(ScenarioError, match="gamma"):
+        CommandSegment(0.0, 700.0, 0.0, 0.0, math.radians(89.0))
+    with pytest.raises(ScenarioError, match="lambda"):
+        ReferenceGenerator(CommandProfile.paper_turn(700.0), (0.2, -0.2, 0.2))
