@@ -19,16 +19,18 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from f18_inner_ctrl.core.inner import DerivativeFilter, InnerController, InnerGains
+from f18_inner_ctrl.core.inner import InnerController, InnerGains
+from f18_inner_ctrl.core.stepper import InnerStepper
 from f18_outer_ctrl.core.smc import OuterController, OuterGains
+from f18_outer_ctrl.core.stepper import OuterStepper
 from f18_refgen.core.reference import CommandProfile, ReferenceGenerator
+from f18_refgen.core.stepper import ReferenceStepper
 from f18_sil.core.errors import DivergenceError, F18SilError, ParameterError, out_of_range
-from f18_sim.core.eom import (IALPHA, IBETA, IGAMMA, IP, IR, IT, IV, IX, IZ, N_STATES, Plant, PlantOptions,
-                              velocity_jacobian_times)
+from f18_sim.core.eom import IALPHA, IBETA, IGAMMA, IP, IR, IV, IX, IZ, N_STATES, Plant, PlantOptions
 from f18_sim.core.params import F18Params
+from f18_sim.core.stepper import ACCEL_SOURCES, PlantStepper
 
 FloatArray = NDArray[np.float64]
-ACCEL_SOURCES = ("design", "measured", "measured_no_surface")
 MODES = ("multirate", "continuous")
 
 
@@ -172,113 +174,59 @@ def check_envelope(x: FloatArray, delta: FloatArray, cfg: ClosedLoopConfig, t_s:
         raise DivergenceError(f"t = {t_s:.4f} s: V = {x[IV]:.2f} ft/s outside ({lo} V0, {hi} V0)")
 
 
-class _Loop:
-    """What both modes share: the models and the acceleration the outer loop uses (ERRATA E12)."""
+class MultirateLoop:
+    """The discrete multirate closed loop, one plant step at a time: the same steppers the ROS 2 nodes wrap."""
 
     def __init__(self, cfg: ClosedLoopConfig) -> None:
         self.cfg = cfg
-        self.plant = Plant(cfg.truth, cfg.plant_options)
-        # the "measured_no_surface" source: the true airframe's acceleration without the control-surface forces
-        self.plant_no_surface = Plant(cfg.truth, PlantOptions(surface_forces=False, extra_surface_forces=False))
-        self.refgen = ReferenceGenerator(cfg.profile, cfg.ref_lambdas_per_s)
-        self.outer = OuterController(cfg.nominal_outer, cfg.outer)
-        self.inner = InnerController(cfg.nominal_inner, cfg.inner)
+        r = cfg.rates
+        self.dt_s = 1.0 / r.plant_hz
+        self.n_inner, self.n_outer = r.plant_steps_per_inner, r.plant_steps_per_outer
+        plant = Plant(cfg.truth, cfg.plant_options)
+        self.plant = PlantStepper(plant, self.dt_s, cfg.accel_source)
+        self.ref = ReferenceStepper(ReferenceGenerator(cfg.profile, cfg.ref_lambdas_per_s), self.dt_s,
+                                    self.plant.x[IX:IZ + 1])
+        self.outer = OuterStepper(OuterController(cfg.nominal_outer, cfg.outer), self.n_outer * self.dt_s)
+        self.inner = InnerStepper(InnerController(cfg.nominal_inner, cfg.inner), self.n_inner * self.dt_s,
+                                  self.n_outer * self.dt_s)
+        self.delta = np.zeros(3)
+        self.thrust_rate = 0.0
+        self.s1 = np.zeros(4)
 
-    def accel(self, x: FloatArray, delta: FloatArray) -> FloatArray | None:
-        src = self.cfg.accel_source
-        if src == "design":
-            return None
-        plant = self.plant if src == "measured" else self.plant_no_surface
-        d = plant.derivative_list(x, delta[0], delta[1], delta[2], 0.0)
-        return velocity_jacobian_times(x, d[IV], d[4], d[5])
+    def controls(self) -> None:
+        """The laws due at the current step k, on the sampled state: outer first (same sample), then inner."""
+        k, t = self.plant.k, self.plant.k * self.dt_s
+        if k % self.n_outer == 0:
+            out = self.outer.update(self.plant.x, self.ref.at(k), self.plant.measured_accel(self.delta))
+            self.thrust_rate = float(out.u_c[0])
+            self.inner.on_outer(out.u_c[1:], t)
+            self.s1 = out.s1
+        if k % self.n_inner == 0:
+            self.delta = self.inner.update(self.plant.x, t).delta_rad
 
-    def initial_state(self) -> FloatArray:
-        return self.plant.trim_state()
+    def step(self) -> None:
+        self.plant.advance(self.delta, self.thrust_rate)
 
 
 def simulate_multirate(cfg: ClosedLoopConfig) -> RunResult:
     """The discrete multirate law (outer 50 Hz, inner 500 Hz, plant 1 kHz by default), zero-order holds."""
-    loop = _Loop(cfg)
-    r = cfg.rates
-    dt = 1.0 / r.plant_hz
-    n_in, n_out = r.plant_steps_per_inner, r.plant_steps_per_outer
-    dt_in, dt_out = n_in * dt, n_out * dt
-    n_steps = int(round(cfg.duration_s * r.plant_hz))
-    x = loop.initial_state()
-    ref_state = loop.refgen.initial_state(x[IX:IZ + 1])
-    integ = np.zeros(4)
-    xi, eta, zf = np.zeros(3), np.zeros(3), np.zeros(3)
-    omega_v = np.zeros(3)
-    omega_v_prev = np.zeros(3)
-    omega_v_dot_foh = np.zeros(3)
-    t_outer = 0.0
-    delta = np.zeros(3)
-    tdot = 0.0
-    s1 = np.zeros(4)
-    filt = DerivativeFilter(cfg.inner.tau_s, dt_in)
-    foh = cfg.inner.omega_v_dot_source == "foh"
+    loop = MultirateLoop(cfg)
+    n_steps = int(round(cfg.duration_s * cfg.rates.plant_hz))
     rec = _Recorder(n_steps + 1)
-    refgen, plant = loop.refgen, loop.plant
     diverged, reason = False, "completed"
-    first_outer = True
     try:
         for k in range(n_steps + 1):
-            t = k * dt
-            ref = refgen.outputs(ref_state)
-            if k % n_out == 0:
-                out = loop.outer.law(x, ref, integ, loop.accel(x, delta))
-                tdot = float(out.u_c[0])
-                omega_v_prev = omega_v.copy() if not first_outer else out.u_c[1:].copy()
-                omega_v = out.u_c[1:].copy()
-                s1 = out.s1
-                integ = integ + dt_out * out.integrand
-                omega_v_dot_foh = (omega_v - omega_v_prev) / dt_out
-                t_outer = t
-                first_outer = False
-            if k % n_in == 0:
-                if foh:
-                    # first-order hold: ramp from the previous outer sample to the latest over one outer period
-                    # (ERRATA E14); costs one outer period of delay
-                    w_cmd = omega_v_prev + omega_v_dot_foh * (t - t_outer)
-                    w_dot = omega_v_dot_foh
-                else:
-                    w_cmd = omega_v
-                    w_dot = filt.output(omega_v, zf)  # Eq. (43)
-                    zf = filt.next_state(omega_v, zf)
-                io = loop.inner.law(x, w_cmd, w_dot, xi, eta)
-                delta = io.delta_rad
-                xi = xi + dt_in * io.xi_dot
-                eta = eta + dt_in * io.eta_dot
-            check_envelope(x, delta, cfg, t)
-            rec.put(t, x, delta, tdot, omega_v, ref.X1r, s1, ref.V_chi_gamma_r)
-            if k == n_steps:
-                break
-            # plant RK4 over [t, t + dt] with held inputs; reference RK4 on the same grid
-            da, dr, de = float(delta[0]), float(delta[1]), float(delta[2])
-            x = _rk4_plant(plant, x, dt, da, dr, de, tdot)
-            seg = cfg.profile.segment_index(t + 0.5 * dt)
-            ref_state = _rk4_ref(refgen, t, ref_state, dt, seg)
+            t = k * loop.dt_s
+            loop.controls()
+            check_envelope(loop.plant.x, loop.delta, cfg, t)
+            ref = loop.ref.at(k)
+            rec.put(t, loop.plant.x, loop.delta, loop.thrust_rate, loop.inner.omega_v, ref.X1r, loop.s1,
+                    ref.V_chi_gamma_r)
+            if k < n_steps:
+                loop.step()
     except F18SilError as exc:
         diverged, reason = True, str(exc)
     return rec.result("multirate", diverged, reason)
-
-
-def _rk4_plant(plant: Plant, x: FloatArray, dt: float, da: float, dr: float, de: float, tdot: float) -> FloatArray:
-    f = plant.derivative_list
-    k1 = np.array(f(x, da, dr, de, tdot))
-    k2 = np.array(f(x + 0.5 * dt * k1, da, dr, de, tdot))
-    k3 = np.array(f(x + 0.5 * dt * k2, da, dr, de, tdot))
-    k4 = np.array(f(x + dt * k3, da, dr, de, tdot))
-    return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-
-
-def _rk4_ref(refgen: ReferenceGenerator, t: float, r: FloatArray, dt: float, seg: int) -> FloatArray:
-    f = refgen.derivative_list
-    k1 = np.array(f(t, r, seg))
-    k2 = np.array(f(t + 0.5 * dt, r + 0.5 * dt * k1, seg))
-    k3 = np.array(f(t + 0.5 * dt, r + 0.5 * dt * k2, seg))
-    k4 = np.array(f(t + dt, r + dt * k3, seg))
-    return r + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
 # --- continuous ------------------------------------------------------------------------------------------------------
@@ -296,26 +244,32 @@ def simulate_continuous(cfg: ClosedLoopConfig) -> RunResult:
     if cfg.inner.omega_v_dot_source != "filter":
         raise ParameterError("inner.omega_v_dot_source = 'foh' exists only in multirate mode (a sampled-data "
                              "rate transition); allowed in continuous mode: 'filter'")
-    loop = _Loop(cfg)
     dt = 1.0 / cfg.rates.continuous_hz
+    plant = Plant(cfg.truth, cfg.plant_options)
+    sensors = PlantStepper(plant, dt, cfg.accel_source)  # only its accelerometer is used here
+    refgen = ReferenceGenerator(cfg.profile, cfg.ref_lambdas_per_s)
+    outer = OuterController(cfg.nominal_outer, cfg.outer)
+    inner = InnerController(cfg.nominal_inner, cfg.inner)
     n_steps = int(round(cfg.duration_s * cfg.rates.continuous_hz))
     z = np.zeros(N_AUG)
-    z[_SL_PLANT] = loop.initial_state()
-    z[_SL_REF] = loop.refgen.initial_state(z[IX:IZ + 1])
+    z[_SL_PLANT] = plant.trim_state()
+    z[_SL_REF] = refgen.initial_state(z[IX:IZ + 1])
     tau = cfg.inner.tau_s
+    no_deflection = np.zeros(3)
 
     def laws(t: float, z: FloatArray, seg: int) -> tuple[FloatArray, float, FloatArray, FloatArray, FloatArray,
                                                          FloatArray]:
         x = z[_SL_PLANT]
-        ref = loop.refgen.outputs(z[_SL_REF])
-        out = loop.outer.law(x, ref, z[_SL_INT], loop.accel(x, np.zeros(3)))
+        ref = refgen.outputs(z[_SL_REF])
+        # measured_no_surface does not depend on the deflections ('measured' is refused in this mode)
+        out = outer.law(x, ref, z[_SL_INT], sensors.accel_at(x, no_deflection))
         omega_v = out.u_c[1:]
         w_dot = (omega_v - z[_SL_FILT]) / tau  # Eq. (43)
-        io = loop.inner.law(x, omega_v, w_dot, z[_SL_XI], z[_SL_ETA])
+        io = inner.law(x, omega_v, w_dot, z[_SL_XI], z[_SL_ETA])
         dz = np.empty(N_AUG)
         d = io.delta_rad
-        dz[_SL_PLANT] = loop.plant.derivative_list(x, d[0], d[1], d[2], float(out.u_c[0]))
-        dz[_SL_REF] = loop.refgen.derivative_list(t, z[_SL_REF], seg)
+        dz[_SL_PLANT] = plant.derivative_list(x, d[0], d[1], d[2], float(out.u_c[0]))
+        dz[_SL_REF] = refgen.derivative_list(t, z[_SL_REF], seg)
         dz[_SL_INT] = out.integrand
         dz[_SL_XI] = io.xi_dot
         dz[_SL_ETA] = io.eta_dot

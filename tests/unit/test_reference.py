@@ -6,16 +6,16 @@ import numpy as np
 import pytest
 
 from f18_refgen.core.reference import CommandProfile, CommandSegment, ReferenceGenerator
-from f18_sil.core.closed_loop import _rk4_ref
+from f18_refgen.core.stepper import ReferenceStepper
 from f18_sil.core.errors import ScenarioError
 
 
-def run(gen, r0, t_end, dt=1e-3):
-    r, out = r0, [r0]
-    for k in range(int(round(t_end / dt))):
-        t = k * dt
-        r = _rk4_ref(gen, t, r, dt, gen.profile.segment_index(t + 0.5 * dt))
-        out.append(r)
+def run(gen, t_end, dt=1e-3):
+    st = ReferenceStepper(gen, dt, [0.0, 0.0, -30000.0])
+    out = [st.r]
+    for _ in range(int(round(t_end / dt))):
+        st.advance()
+        out.append(st.r)
     return np.array(out)
 
 
@@ -23,7 +23,7 @@ def test_filter_step_response_closed_form():
     """(s+l)^3 y = l^3 u, step of size A at t0: y = A (1 - e^{-l tau} (1 + l tau + (l tau)^2 / 2)); tol 1e-9."""
     V0, lam, t0 = 700.0, 0.2, 10.0
     gen = ReferenceGenerator(CommandProfile.paper_turn(V0, t0), (lam, lam, lam))
-    traj = run(gen, gen.initial_state([0.0, 0.0, -30000.0]), 40.0)
+    traj = run(gen, 40.0)
     t = np.arange(len(traj)) * 1e-3
     tau = np.clip(t - t0, 0.0, None)
     shape = 1 - np.exp(-lam * tau) * (1 + lam * tau + (lam * tau) ** 2 / 2)
@@ -38,7 +38,7 @@ def test_reference_derivatives_match_finite_differences(profile):
     prof = CommandProfile.paper_turn(V0) if profile == "turn" else CommandProfile.paper_helix(V0)
     gen = ReferenceGenerator(prof)
     dt = 1e-3
-    traj = run(gen, gen.initial_state([0.0, 0.0, -30000.0]), 30.0, dt)
+    traj = run(gen, 30.0, dt)
     for k in (12000, 18000, 25000):
         outs = [gen.outputs(traj[k + j]) for j in (-1, 0, 1)]
         X, Xd, Xdd, Xddd = outs[1].X1r, outs[1].X1r_d, outs[1].X1r_dd, outs[1].X1r_ddd
