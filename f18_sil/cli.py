@@ -90,7 +90,77 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, help="output folder (replaced atomically when the run ends)")
     s.add_argument("--no-plots", action="store_true", help="skip the figures")
     s.set_defaults(func=cmd_simulate)
+
+    la = sub.add_parser("launch", help="run a scenario through the ROS 2 graph (one process per node), record it")
+    la.add_argument("scenario")
+    la.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    la.add_argument("--bag-dir", default="bags", help="bags go to BAG_DIR/<run-id>/ (default: bags)")
+    la.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a free one, 1..101)")
+    la.add_argument("--composed", action="store_true", help="all nodes in one process (one executor)")
+    la.add_argument("--compression", choices=("none", "zstd", "lz4"), default="none", help="MCAP chunk compression")
+    la.add_argument("--timeout", type=float, default=3600.0, help="wall-clock limit for the whole run [s]")
+    la.set_defaults(func=_cmd_launch)
+
+    me = sub.add_parser("metrics", help="metrics of a recorded run, from the bag alone")
+    me.add_argument("bag")
+    me.add_argument("--json", action="store_true", help="print metrics.json instead of the table")
+    me.set_defaults(func=cmd_metrics)
+
+    pl = sub.add_parser("plot", help="the figures of a recorded run")
+    pl.add_argument("bag")
+    pl.add_argument("--out", required=True)
+    pl.set_defaults(func=cmd_plot)
     return ap
+
+
+def _cmd_launch(args: argparse.Namespace) -> int:
+    from f18_sil.ros.launch import cmd_launch
+
+    return cmd_launch(args)
+
+
+def _read(bag: str):  # type: ignore[no-untyped-def]
+    from f18_sil.bag import read_bag
+
+    return read_bag(bag)
+
+
+def cmd_metrics(args: argparse.Namespace) -> int:
+    from f18_sil.bag import BagError, bag_metrics
+    from f18_sil.core.metrics import PAPER_RESULTS, metrics_table
+
+    try:
+        contents = _read(args.bag)
+    except BagError as exc:
+        print(f"f18-sil metrics: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    m = bag_metrics(contents)
+    m["end_state"], m["end_reason"] = contents.end_state, contents.reason
+    m["message_counts"] = contents.counts
+    if args.json:
+        print(json.dumps(m, indent=2))
+        return EXIT_OK
+    name = yaml.safe_load(contents.metadata.get("f18_sil.run", {}).get("scenario_yaml", "") or "{}").get("name", "")
+    paper = PAPER_RESULTS.get(name)
+    print(f"{contents.path}: {name or '?'}, {contents.end_state} ({contents.reason})")
+    print(metrics_table({"paper": paper, "bag": m} if paper else {"bag": m}))
+    for t, n in sorted(contents.counts.items()):
+        print(f"  {t}: {n} messages")
+    return EXIT_OK
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from f18_sil.bag import BagError
+    from f18_sil.plots import plot_run
+
+    try:
+        contents = _read(args.bag)
+    except BagError as exc:
+        print(f"f18-sil plot: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    for p in plot_run(contents.series, args.out, Path(contents.path).stem):
+        print(p)
+    return EXIT_OK
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -38,6 +38,20 @@ def euler_angles(chi: float, gamma: float, mu: float, alpha: float, beta: float)
     return -math.asin(max(-1.0, min(1.0, c13))), math.atan2(u1, c33)
 
 
+def body_yaw(chi: float, gamma: float, mu: float, alpha: float, beta: float) -> float:
+    """Yaw angle psi [rad]: the heading of the body x axis, the first row of C_bh (see :func:`euler_angles`)."""
+    sa, ca, sb, cb = math.sin(alpha), math.cos(alpha), math.sin(beta), math.cos(beta)
+    sg, cg, sm, cm = math.sin(gamma), math.cos(gamma), math.sin(mu), math.cos(mu)
+    sc, cc = math.sin(chi), math.cos(chi)
+    # rows of C_wh = R_x(mu) R_y(gamma) R_z(chi)
+    w0 = (cg * cc, cg * sc)
+    w1 = (sm * sg * cc - cm * sc, sm * sg * sc + cm * cc)
+    w2 = (cm * sg * cc + sm * sc, cm * sg * sc - sm * cc)
+    # body x row = cos(alpha) (cos(beta) w0 - sin(beta) w1) - sin(alpha) w2
+    bx = [ca * (cb * w0[i] - sb * w1[i]) - sa * w2[i] for i in range(2)]
+    return math.atan2(bx[1], bx[0])
+
+
 @dataclass(frozen=True)
 class PlantOptions:
     """Which control-surface forces the simulated plant includes (the design model includes none)."""

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from f18_sim.core.eom import Plant, euler_angles
+from f18_sim.core.eom import Plant, body_yaw, euler_angles
 from f18_sim.core.integrate import rk4_step
 
 
@@ -42,6 +42,7 @@ def test_euler_angles_from_rotation_matrices(seed):
     theta, phi = euler_angles(chi, gam, mu, al, be)
     assert theta == pytest.approx(-math.asin(C[0, 2]), abs=1e-13)
     assert phi == pytest.approx(math.atan2(C[1, 2], C[2, 2]), abs=1e-13)
+    assert body_yaw(chi, gam, mu, al, be) == pytest.approx(math.atan2(C[0, 1], C[0, 0]), abs=1e-13)
 
 
 def test_surface_forces_only_in_simulation(fc1):

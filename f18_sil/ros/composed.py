@@ -1,0 +1,29 @@
+"""``python -m f18_sil.ros.composed MANIFEST PARAMS``: every node in one process (what ``--composed`` starts)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import yaml
+
+
+def main(argv: list[str] | None = None) -> int:
+    from f18_sil.core.errors import ScenarioError
+    from f18_sil.ros.run import EXIT_ABORTED, EXIT_OK, EXIT_REJECTED, run_composed
+
+    argv = sys.argv[1:] if argv is None else argv
+    manifest = yaml.safe_load(Path(argv[0]).read_text())
+    try:
+        state, reason, _ = run_composed(manifest, Path(argv[1]))
+    except ScenarioError as exc:
+        print(f"f18-sil composed: parameter refused: {exc}", file=sys.stderr)
+        return EXIT_REJECTED
+    except KeyboardInterrupt:
+        return EXIT_ABORTED
+    print(f"{state}: {reason}")
+    return EXIT_OK if state == "COMPLETED" else EXIT_ABORTED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

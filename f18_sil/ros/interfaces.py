@@ -1,0 +1,135 @@
+"""Topics, QoS profiles and message packing of the graph: the one place that says what goes over the wire.
+
+Frames (REP 103/105 names with the REP 147 suffixes; no hidden conversion anywhere): positions are NED in
+``map_ned`` (x north, y east, z down), body quantities are FRD in ``base_link_frd``. Stamps are sim time,
+``t = k * dt`` in integer nanoseconds from the plant step k.
+
+Where no standard message carries a quantity exactly, a ``std_msgs/Float64MultiArray`` is used with one layout
+dimension whose ``label`` lists the fields, comma-separated, with units (see LABELS); element 0 is always ``t_s`` and
+element 1 the step index ``k``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from geometry_msgs.msg import Vector3Stamped
+from nav_msgs.msg import Odometry
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+
+from f18_sim.core.eom import STATE_NAMES
+
+NAMESPACE = "/f18"
+FRAME_NED = "map_ned"
+FRAME_FRD = "base_link_frd"
+SURFACE_NAMES = ("aileron", "rudder", "stabilator")
+
+# --- QoS ---------------------------------------------------------------------------------------------------------
+#: Lockstep and recorded topics: RELIABLE (a lost state or command would stall the barrier or corrupt the bag) and
+#: KEEP_ALL (no sample is overwritten before every reader has it: a recorder that falls behind slows the writer down
+#: instead of losing messages; with KEEP_LAST 100 a starved recorder lost 9 of 2001 states here), VOLATILE (acked
+#: samples are freed; no late joiner needs history because the plant starts only after every node has announced
+#: on ``ready`` that its subscriptions are matched).
+LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+#: Run status: RELIABLE and TRANSIENT_LOCAL so that a recorder or launcher that matches late still sees the end state.
+STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+# --- topics (relative names, under the node namespace; /clock is global) -------------------------------------------
+#: name -> (type, QoS, publisher node, rate, meaning)
+TOPICS: dict[str, tuple[type, QoSProfile, str, str, str]] = {
+    "/clock": (Clock, LOCKSTEP_QOS, "plant", "plant", "sim time, every plant step"),
+    "state": (Float64MultiArray, LOCKSTEP_QOS, "plant", "plant",
+              "wind-axis state (13) and the accelerometer's X1'' (NED); see LABELS"),
+    "odom": (Odometry, LOCKSTEP_QOS, "plant", "inner",
+             "pose in map_ned, FRD body twist in base_link_frd (for tools; controllers use state)"),
+    "reference": (Float64MultiArray, LOCKSTEP_QOS, "reference", "plant", "X1r, X1r', X1r'', X1r''' and V/chi/gamma_r"),
+    "omega_v_cmd": (Vector3Stamped, LOCKSTEP_QOS, "outer", "outer", "virtual rates omega_v [rad/s], base_link_frd"),
+    "thrust_rate_cmd": (Float64MultiArray, LOCKSTEP_QOS, "outer", "outer", "T_dot [lbf/s] and s1 of Eq. (12)"),
+    "surface_cmd": (JointState, LOCKSTEP_QOS, "inner", "inner",
+                    "deflections from trim [rad]: aileron, rudder, stabilator"),
+    "run_status": (String, STATUS_QOS, "plant", "event", "JSON end state: RUNNING, COMPLETED, ABORTED"),
+    "ready": (String, STATUS_QOS, "every node", "event", "JSON {role}: the node's subscriptions are all matched"),
+}
+
+LABELS = {
+    "state": ("t_s", "k") + STATE_NAMES + ("ax_ned_ft_s2", "ay_ned_ft_s2", "az_ned_ft_s2"),
+    "reference": ("t_s", "k", "xr_ft", "yr_ft", "zr_ft", "xr_d_ft_s", "yr_d_ft_s", "zr_d_ft_s", "xr_dd_ft_s2",
+                  "yr_dd_ft_s2", "zr_dd_ft_s2", "xr_ddd_ft_s3", "yr_ddd_ft_s3", "zr_ddd_ft_s3", "V_r_ft_s",
+                  "chi_r_rad", "gamma_r_rad"),
+    "thrust_rate_cmd": ("t_s", "k", "T_dot_lbf_s", "s1_x", "s1_y", "s1_z", "s1_beta"),
+}
+
+
+def stamp_ns(k: int, dt_ns: int) -> int:
+    return k * dt_ns
+
+
+def to_time_msg(t_ns: int, msg_stamp) -> None:  # type: ignore[no-untyped-def]
+    msg_stamp.sec = t_ns // 1_000_000_000
+    msg_stamp.nanosec = t_ns % 1_000_000_000
+
+
+def from_time_msg(stamp) -> int:  # type: ignore[no-untyped-def]
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def labelled_array(kind: str, values: Sequence[float]) -> Float64MultiArray:
+    labels = LABELS[kind]
+    if len(values) != len(labels):
+        raise ValueError(f"{kind}: {len(values)} values for {len(labels)} labels")
+    m = Float64MultiArray()
+    m.layout.dim = [MultiArrayDimension(label=",".join(labels), size=len(labels), stride=len(labels))]
+    m.data = [float(v) for v in values]
+    return m
+
+
+def clock_msg(t_ns: int) -> Clock:
+    c = Clock()
+    to_time_msg(t_ns, c.clock)
+    return c
+
+
+def odometry_msg(t_ns: int, x: Sequence[float], theta_phi_psi: tuple[float, float, float],
+                 body_velocity: tuple[float, float, float]) -> Odometry:
+    """Pose in map_ned (orientation: the FRD body relative to NED, yaw-pitch-roll), body twist in base_link_frd."""
+    o = Odometry()
+    to_time_msg(t_ns, o.header.stamp)
+    o.header.frame_id = FRAME_NED
+    o.child_frame_id = FRAME_FRD
+    o.pose.pose.position.x, o.pose.pose.position.y, o.pose.pose.position.z = float(x[0]), float(x[1]), float(x[2])
+    th, ph, ps = theta_phi_psi
+    cy, sy, cp, sp, cr, sr = (math.cos(ps / 2), math.sin(ps / 2), math.cos(th / 2), math.sin(th / 2),
+                              math.cos(ph / 2), math.sin(ph / 2))
+    q = o.pose.pose.orientation
+    q.w = cr * cp * cy + sr * sp * sy
+    q.x = sr * cp * cy - cr * sp * sy
+    q.y = cr * sp * cy + sr * cp * sy
+    q.z = cr * cp * sy - sr * sp * cy
+    v = o.twist.twist.linear
+    v.x, v.y, v.z = body_velocity
+    w = o.twist.twist.angular
+    w.x, w.y, w.z = float(x[9]), float(x[10]), float(x[11])
+    return o
+
+
+def vector3_msg(t_ns: int, v: Sequence[float]) -> Vector3Stamped:
+    m = Vector3Stamped()
+    to_time_msg(t_ns, m.header.stamp)
+    m.header.frame_id = FRAME_FRD
+    m.vector.x, m.vector.y, m.vector.z = float(v[0]), float(v[1]), float(v[2])
+    return m
+
+
+def surface_msg(t_ns: int, delta_rad: Sequence[float]) -> JointState:
+    m = JointState()
+    to_time_msg(t_ns, m.header.stamp)
+    m.header.frame_id = FRAME_FRD
+    m.name = list(SURFACE_NAMES)
+    m.position = [float(v) for v in delta_rad]
+    return m

@@ -1,0 +1,254 @@
+"""The launcher: ``f18-sil launch SCENARIO [--set k=v ...] [--bag-dir DIR] [--domain-id N] [--composed]``.
+
+It validates the scenario (exit 2 on bad input, before anything starts), writes one ROS parameters file and a run
+manifest, picks a ROS domain no other launch on this machine holds (a lock file per domain id), starts each node as
+its own process the way ``ros2 run`` would (console scripts with ``--ros-args -r __ns:=/f18 --params-file ...``),
+each in its own process group, waits for the plant to end the run, lets the recorder close the bag, stops every other
+process (SIGINT, then SIGTERM, then SIGKILL on a budget), and prints the metrics from the bag beside the paper's.
+Exit code 0 only if the run completed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterator
+
+import yaml
+
+from f18_sil.core import scenario as sc
+
+ROLES = ("recorder", "reference", "outer", "inner", "plant")  # start order: the plant (owner of time) last
+DOMAIN_IDS = range(1, 102)  # 0 is the default domain others use; 101 is the last id valid with the default ports
+
+
+@dataclass
+class RunSetup:
+    run_id: str
+    bag_dir: Path
+    work_dir: Path
+    params_file: Path
+    manifest_file: Path
+    manifest: dict[str, Any]
+    scenario: sc.Scenario
+
+
+def prepare_run(scen: sc.Scenario, bag_root: Path, run_id: str | None = None, compression: str = "none") -> RunSetup:
+    from f18_sil.ros.rosparams import write_params_file
+    from f18_sil.ros.run import expected_counts
+
+    cfg = scen.config
+    run_id = run_id or f"{scen.name}-{time.strftime('%Y%m%dT%H%M%S', time.gmtime())}-{os.getpid()}"
+    bag_dir = Path(bag_root) / run_id
+    if bag_dir.exists():
+        raise sc.ScenarioError(f"bag folder {bag_dir} exists already; pick another --bag-dir or run id")
+    work = Path(tempfile.mkdtemp(prefix=f"f18-{run_id}-"))
+    params_file = write_params_file(scen.resolved, work / "params.yaml")
+    r = cfg.rates
+    manifest = {
+        "run_id": run_id, "bag_dir": str(bag_dir), "dt_ns": round(1e9 / r.plant_hz),
+        "expected_counts": expected_counts(cfg.duration_s, r.plant_hz, r.inner_hz, r.outer_hz),
+        "scenario_yaml": yaml.safe_dump(scen.resolved, sort_keys=False),
+        "params_json": json.dumps(cfg.truth.to_dict()), "compression": compression,
+    }
+    mf = work / "manifest.yaml"
+    mf.write_text(yaml.safe_dump(manifest, sort_keys=False))
+    return RunSetup(run_id, bag_dir, work, params_file, mf, manifest, scen)
+
+
+@contextlib.contextmanager
+def domain_lease(requested: int | None = None) -> Iterator[int]:
+    """An exclusive ROS_DOMAIN_ID for this launch: a flock on /tmp/f18-sil-domain-<id>.lock, held until exit."""
+    ids = [requested] if requested is not None else list(DOMAIN_IDS)
+    for d in ids:
+        fh = open(f"/tmp/f18-sil-domain-{d}.lock", "w")
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.close()
+            continue
+        try:
+            yield d
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+            fh.close()
+        return
+    raise sc.ScenarioError(f"no free ROS domain id in {ids[0]}..{ids[-1]} (another launch holds each)")
+
+
+def child_env(domain_id: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy; it would override the range above
+    env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+    return env
+
+
+def _script(name: str) -> list[str]:
+    exe = Path(sys.executable).parent / name
+    if exe.exists():
+        return [str(exe)]
+    found = shutil.which(name)
+    return [found] if found else [sys.executable, "-c", f"import sys; from f18_sil.ros.run import "
+                                                        f"{name[4:]}_main as m; sys.exit(m())"]
+
+
+def node_command(role: str, setup: RunSetup, namespace: str = "/f18") -> list[str]:
+    cmd = _script(f"f18-{role}")
+    if role == "recorder":
+        cmd += ["--manifest", str(setup.manifest_file)]
+    cmd += ["--ros-args", "-r", f"__ns:={namespace}", "--params-file", str(setup.params_file)]
+    if role != "plant":
+        cmd += ["-p", "use_sim_time:=true"]
+    return cmd
+
+
+def _die_with_parent() -> None:
+    """preexec_fn: the child gets SIGTERM if the launcher dies (no orphaned node left in a domain)."""
+    import ctypes
+
+    PR_SET_PDEATHSIG = 1
+    ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+def stop(proc: subprocess.Popen, budget_s: float = 5.0) -> int:
+    """SIGINT, then SIGTERM, then SIGKILL to the process group, each with a share of the budget."""
+    for sig, share in ((signal.SIGINT, 0.6), (signal.SIGTERM, 0.3), (signal.SIGKILL, 0.1)):
+        if proc.poll() is not None:
+            break
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, sig)
+        try:
+            proc.wait(timeout=max(0.2, budget_s * share))
+        except subprocess.TimeoutExpired:
+            continue
+    return proc.wait()
+
+
+def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir: Path) -> tuple[int, dict[str, int]]:
+    """Start the five processes; return (plant exit code, every exit code)."""
+    env = child_env(domain_id)
+    procs: dict[str, subprocess.Popen] = {}
+    logs = {}
+    log_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        for role in ROLES:
+            logs[role] = open(log_dir / f"{role}.log", "w")
+            procs[role] = subprocess.Popen(node_command(role, setup), env=env, stdout=logs[role],
+                                           stderr=subprocess.STDOUT, start_new_session=True,
+                                           preexec_fn=_die_with_parent)
+        deadline = time.monotonic() + timeout_s
+        plant_rc = None
+        while plant_rc is None:
+            plant_rc = procs["plant"].poll()
+            early = [r for r, p in procs.items() if r != "plant" and p.poll() is not None]
+            if early and plant_rc is None:
+                # a node refused its parameters or died: the run cannot complete
+                time.sleep(0.5)
+                plant_rc = procs["plant"].poll()
+                if plant_rc is None:
+                    stop(procs["plant"])
+                    plant_rc = 3 if all(procs[r].returncode != 2 for r in early) else 2
+                break
+            if time.monotonic() > deadline:
+                stop(procs["plant"])
+                plant_rc = 3
+                break
+            time.sleep(0.05)
+        # the recorder closes by itself once the end state and every message are in
+        try:
+            procs["recorder"].wait(timeout=20.0)
+        except subprocess.TimeoutExpired:
+            pass
+        codes = {}
+        for role in ("inner", "outer", "reference", "plant", "recorder"):  # the recorder stops last
+            codes[role] = stop(procs[role])
+        return plant_rc, codes
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                stop(p, 1.0)
+        for f in logs.values():
+            f.close()
+
+
+def cmd_launch(args: Any) -> int:
+    from f18_sil.bag import BagError, bag_metrics, read_bag
+    from f18_sil.core.metrics import PAPER_RESULTS, metrics_table
+
+    if "ROS_LOCALHOST_ONLY" in os.environ:
+        print("f18-sil launch: ROS_LOCALHOST_ONLY is set; it is deprecated in Jazzy and overrides "
+              "ROS_AUTOMATIC_DISCOVERY_RANGE: unset it (the launcher isolates each run itself)", file=sys.stderr)
+        return 2
+    try:
+        scen = sc.load(args.scenario, args.set, "multirate")
+        if args.domain_id is not None and args.domain_id not in DOMAIN_IDS:
+            raise sc.ScenarioError(f"--domain-id = {args.domain_id} is out of range; allowed: 1..101")
+        setup = prepare_run(scen, Path(args.bag_dir), compression=args.compression)
+    except sc.ScenarioError as exc:
+        print(f"f18-sil launch: {exc}", file=sys.stderr)
+        return 2
+    t0 = time.perf_counter()
+    try:
+        with domain_lease(args.domain_id) as domain:
+            print(f"{setup.run_id}: ROS_DOMAIN_ID={domain}, bag {setup.bag_dir}, "
+                  f"{'composed' if args.composed else 'one process per node'}", flush=True)
+            if args.composed:
+                env = child_env(domain)
+                cmd = [sys.executable, "-m", "f18_sil.ros.composed", str(setup.manifest_file), str(setup.params_file)]
+                with open(setup.work_dir / "composed.log", "w") as log:
+                    proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                            start_new_session=True, preexec_fn=_die_with_parent)
+                    try:
+                        plant_rc = proc.wait(timeout=args.timeout)
+                    except subprocess.TimeoutExpired:
+                        plant_rc = stop(proc) or 3
+                codes = {"composed": plant_rc}
+            else:
+                plant_rc, codes = launch_processes(setup, domain, args.timeout, setup.work_dir / "logs")
+    except sc.ScenarioError as exc:
+        print(f"f18-sil launch: {exc}", file=sys.stderr)
+        return 2
+    wall = time.perf_counter() - t0
+    if plant_rc == 2:
+        print(f"f18-sil launch: a node refused its parameters; logs in {setup.work_dir}", file=sys.stderr)
+        _print_logs(setup.work_dir)
+        return 2
+    try:
+        contents = read_bag(setup.bag_dir)
+    except BagError as exc:
+        print(f"f18-sil launch: run ended (codes {codes}) but the bag is unreadable: {exc}", file=sys.stderr)
+        _print_logs(setup.work_dir)
+        return 3 if plant_rc == 3 else 1
+    metrics = bag_metrics(contents)
+    (setup.bag_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    paper = PAPER_RESULTS.get(scen.name)
+    cols = {"paper": paper, "ours (graph, lockstep)": metrics} if paper else {"ours (graph)": metrics}
+    sim = metrics["t_final_s"]
+    print(f"{setup.run_id}: {contents.end_state} ({contents.reason}); {sim:.2f} s simulated in {wall:.1f} s wall "
+          f"({sim / wall:.2f}x real time); exit codes {codes}")
+    print(metrics_table(cols))
+    print(f"bag: {setup.bag_dir}")
+    if contents.end_state != "COMPLETED":
+        _print_logs(setup.work_dir)
+    ok = contents.end_state == "COMPLETED" and plant_rc == 0
+    return 0 if ok else (3 if plant_rc in (0, 3) else 1)
+
+
+def _print_logs(work_dir: Path, tail: int = 15) -> None:
+    for log in sorted(work_dir.rglob("*.log")):
+        lines = log.read_text(errors="replace").splitlines()[-tail:]
+        if lines:
+            print(f"--- {log.name} (last {len(lines)} lines)", file=sys.stderr)
+            print("\n".join(lines), file=sys.stderr)

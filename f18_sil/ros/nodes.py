@@ -1,0 +1,350 @@
+"""The four rclpy nodes of the graph. Each wraps one core stepper: messages in, core call, messages out.
+
+Lockstep protocol (the only mode so far): the plant owns time. At step k it publishes ``/clock`` and ``state``; the
+reference answers every ``/clock`` with ``reference(k)``; at outer steps (k % n_outer == 0) the outer law answers
+``state(k)`` + ``reference(k)`` with ``omega_v_cmd(k)`` and ``thrust_rate_cmd(k)``; at inner steps the inner law
+answers ``state(k)`` (+ ``omega_v_cmd(k)`` at outer steps) with ``surface_cmd(k)``. The plant advances from k only
+when the commands stamped k have arrived, so the inner loop always uses the outer sample of the same step k (as the
+core's ``multirate`` run does), and the run is bit-identical to it. Controllers are driven by the state messages
+(the step index is in the message), never by sim-time timers.
+
+Liveness: the plant's watchdog runs on the steady clock (``time.monotonic``); a command missing for longer than
+``lockstep_timeout_s`` ends the run ABORTED.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from typing import Any
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.clock import Clock as RclClock, ClockType
+
+from f18_inner_ctrl.core.inner import InnerController
+from f18_inner_ctrl.core.stepper import InnerStepper
+from f18_outer_ctrl.core.smc import OuterController
+from f18_outer_ctrl.core.stepper import OuterStepper
+from f18_refgen.core.reference import ReferenceGenerator
+from f18_refgen.core.stepper import ReferenceStepper
+from f18_sil.core import scenario as sc
+from f18_sil.core.closed_loop import check_envelope
+from f18_sil.core.errors import F18SilError
+from f18_sil.ros import interfaces as itf
+from f18_sil.ros import rosparams
+from f18_sim.core.eom import Plant, body_yaw, euler_angles
+from f18_sim.core.stepper import PlantStepper
+
+
+class F18Node(Node):
+    """Common part: parameters declared from the scenario schema, the scenario rebuilt and validated by the core."""
+
+    role = ""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(f"f18_{self.role}", **kwargs)
+        rosparams.declare(self, self.role)
+        self.scenario = sc.build(rosparams.document(self, self.role))  # ScenarioError: refused at start-up
+        cfg = self.scenario.config
+        self.cfg = cfg
+        self.dt_ns = round(1e9 / cfg.rates.plant_hz)
+        if abs(self.dt_ns * cfg.rates.plant_hz - 1e9) > 1e-6:
+            raise sc.ScenarioError(f"rates.plant_hz = {cfg.rates.plant_hz}: the plant period must be an integer "
+                                   "number of nanoseconds")
+        self.dt_s = 1.0 / cfg.rates.plant_hz
+        self.n_inner = cfg.rates.plant_steps_per_inner
+        self.n_outer = cfg.rates.plant_steps_per_outer
+        self.n_steps = int(round(cfg.duration_s * cfg.rates.plant_hz))
+        self.steady = RclClock(clock_type=ClockType.STEADY_TIME)
+
+        self._inputs: list[Any] = []
+        if self.role != "plant":
+            self._ready_pub = self._pub("ready")
+            self._ready_timer = self.create_timer(0.05, self._announce, clock=self.steady)
+
+    def _pub(self, topic: str):  # type: ignore[no-untyped-def]
+        typ, qos, _, _, _ = itf.TOPICS[topic]
+        return self.create_publisher(typ, topic, qos)
+
+    def _sub(self, topic: str, cb, raw: bool = False):  # type: ignore[no-untyped-def]
+        typ, qos, _, _, _ = itf.TOPICS[topic]
+        sub = self.create_subscription(typ, topic, cb, qos, raw=raw)
+        self._inputs.append(sub)
+        return sub
+
+    def _announce(self) -> None:
+        """Say ``ready`` once every input has matched its publisher (the plant starts on everybody's ready)."""
+        if self._inputs and all(s.get_publisher_count() >= 1 for s in self._inputs):
+            msg = itf.TOPICS["ready"][0]()
+            msg.data = json.dumps({"role": self.role})
+            self._ready_pub.publish(msg)
+            self._ready_timer.cancel()
+
+
+class PlantNode(F18Node):
+    """Integrates the plant (f18_sim.core.stepper.PlantStepper), owns sim time, publishes /clock and the state."""
+
+    role = "plant"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.declare_parameter("lockstep_timeout_s", 10.0)
+        self.declare_parameter("start_timeout_s", 60.0)
+        self.declare_parameter("wait_for_recorder", True)
+        self.timeout_s = float(self.get_parameter("lockstep_timeout_s").value)
+        self.start_timeout_s = float(self.get_parameter("start_timeout_s").value)
+        if not self.timeout_s > 0 or not self.start_timeout_s > 0:
+            raise sc.ScenarioError("lockstep_timeout_s and start_timeout_s must be > 0")
+        self.stepper = PlantStepper(Plant(self.cfg.truth, self.cfg.plant_options), self.dt_s, self.cfg.accel_source)
+        self.pub_clock = self._pub("/clock")
+        self.pub_state = self._pub("state")
+        self.pub_odom = self._pub("odom")
+        self.pub_status = self._pub("run_status")
+        self._sub("surface_cmd", self._on_surface)
+        self._sub("thrust_rate_cmd", self._on_thrust)
+        self.ready_roles: set[str] = set()
+        self.create_subscription(itf.TOPICS["ready"][0], "ready", self._on_ready, itf.STATUS_QOS)
+        self._t_ready: float | None = None
+        self.delta = np.zeros(3)
+        self.thrust_rate = 0.0
+        self.delta_by_k: dict[int, np.ndarray] = {}
+        self.tdot_by_k: dict[int, float] = {}
+        self.started = False
+        self.end_state: str | None = None
+        self.end_reason = ""
+        self._t_created = time.monotonic()
+        self._t_last_progress = time.monotonic()
+        self._watchdog = self.create_timer(0.05, self._tick, clock=self.steady)
+
+    # -- start-up and liveness (steady clock) ---------------------------------------------------------------------
+    def _on_ready(self, msg) -> None:  # type: ignore[no-untyped-def]
+        self.ready_roles.add(json.loads(msg.data).get("role", "?"))
+
+    SETTLE_S = 0.3  # after everybody's reader side matched, let the writer sides finish matching too
+
+    def _graph_ready(self) -> bool:
+        """Every node announced ready, and the plant's own endpoints are matched; then a short settle time."""
+        record = bool(self.get_parameter("wait_for_recorder").value)
+        need = {"reference", "outer", "inner"} | ({"recorder"} if record else set())
+        ok = (need <= self.ready_roles and self.pub_state.get_subscription_count() >= 2 + record
+              and self.pub_clock.get_subscription_count() >= 1 + record
+              and all(s.get_publisher_count() >= 1 for s in self._inputs))
+        if not ok:
+            self._t_ready = None
+            return False
+        if self._t_ready is None:
+            self._t_ready = time.monotonic()
+        return time.monotonic() - self._t_ready >= self.SETTLE_S
+
+    def _tick(self) -> None:
+        now = time.monotonic()
+        if self.end_state is not None:
+            return
+        if not self.started:
+            if self._graph_ready():
+                self.started = True
+                self._t_last_progress = now
+                self._status("RUNNING", "graph connected")
+                self._publish_step()
+            elif now - self._t_created > self.start_timeout_s:
+                need = {"reference", "outer", "inner", "recorder"} - self.ready_roles
+                self._finish("ABORTED", f"graph not connected within start_timeout_s = {self.start_timeout_s} s: "
+                                        f"not ready: {sorted(need) or 'none'} (a node missing, or incompatible "
+                                        "QoS)")
+            return
+        if now - self._t_last_progress > self.timeout_s:
+            k = self.stepper.k
+            missing = [n for n, need, have in (("surface_cmd", k % self.n_inner == 0, k in self.delta_by_k),
+                                                ("thrust_rate_cmd", k % self.n_outer == 0, k in self.tdot_by_k))
+                       if need and not have]
+            self._finish("ABORTED", f"step {k} (t = {k * self.dt_s:.3f} s): no {', '.join(missing)} within "
+                                    f"lockstep_timeout_s = {self.timeout_s} s")
+
+    # -- lockstep ---------------------------------------------------------------------------------------------------
+    def _on_surface(self, msg) -> None:  # type: ignore[no-untyped-def]
+        k = itf.from_time_msg(msg.header.stamp) // self.dt_ns
+        self.delta_by_k[k] = np.array(msg.position, dtype=float)
+        self._try_advance()
+
+    def _on_thrust(self, msg) -> None:  # type: ignore[no-untyped-def]
+        k = int(msg.data[1])
+        self.tdot_by_k[k] = float(msg.data[2])
+        self._try_advance()
+
+    def _try_advance(self) -> None:
+        while self.started and self.end_state is None:
+            k = self.stepper.k
+            if k % self.n_inner == 0 and k not in self.delta_by_k:
+                return
+            if k % self.n_outer == 0 and k not in self.tdot_by_k:
+                return
+            if k % self.n_inner == 0:
+                self.delta = self.delta_by_k.pop(k)
+            if k % self.n_outer == 0:
+                self.thrust_rate = self.tdot_by_k.pop(k)
+            self._t_last_progress = time.monotonic()
+            try:
+                check_envelope(self.stepper.x, self.delta, self.cfg, k * self.dt_s)
+            except F18SilError as exc:
+                self._finish("ABORTED", f"diverged: {exc}")
+                return
+            if k >= self.n_steps:
+                self._finish("COMPLETED", f"{self.n_steps} steps")
+                return
+            self.stepper.advance(self.delta, self.thrust_rate)
+            self._publish_step()
+
+    def _publish_step(self) -> None:
+        k, x = self.stepper.k, self.stepper.x
+        t_ns = k * self.dt_ns
+        self.pub_clock.publish(itf.clock_msg(t_ns))
+        acc = self.stepper.measured_accel(self.delta)
+        acc_v = [math.nan] * 3 if acc is None else list(acc)
+        self.pub_state.publish(itf.labelled_array("state", [k * self.dt_s, k, *x, *acc_v]))
+        if k % self.n_inner == 0:
+            th, ph = euler_angles(x[4], x[5], x[6], x[7], x[8])
+            psi = body_yaw(x[4], x[5], x[6], x[7], x[8])
+            V, a, b = x[3], x[7], x[8]
+            body_v = (V * math.cos(a) * math.cos(b), V * math.sin(b), V * math.sin(a) * math.cos(b))
+            self.pub_odom.publish(itf.odometry_msg(t_ns, x, (th, ph, psi), body_v))
+
+    def _status(self, state: str, reason: str) -> None:
+        s = itf.TOPICS["run_status"][0]()
+        s.data = json.dumps({"state": state, "reason": reason, "k": self.stepper.k,
+                             "t_s": self.stepper.k * self.dt_s, "run": self.scenario.name})
+        self.pub_status.publish(s)
+
+    def _finish(self, state: str, reason: str) -> None:
+        self.end_state, self.end_reason = state, reason
+        self._status(state, reason)
+        (self.get_logger().info if state == "COMPLETED" else self.get_logger().error)(f"{state}: {reason}")
+
+
+class ReferenceNode(F18Node):
+    """Eq. (44) and Eq. (1) (f18_refgen.core.stepper.ReferenceStepper): answers every /clock with reference(k)."""
+
+    role = "reference"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        X1_0 = [0.0, 0.0, -self.cfg.truth.H_ft]
+        self.stepper = ReferenceStepper(ReferenceGenerator(self.cfg.profile, self.cfg.ref_lambdas_per_s),
+                                        self.dt_s, X1_0)
+        self.pub_ref = self._pub("reference")
+        self._sub("/clock", self._on_clock)
+
+    def _on_clock(self, msg) -> None:  # type: ignore[no-untyped-def]
+        k = itf.from_time_msg(msg.clock) // self.dt_ns
+        if k < self.stepper.k:
+            return  # a repeated clock (transient-local history)
+        ref = self.stepper.at(k)
+        self.pub_ref.publish(itf.labelled_array(
+            "reference", [k * self.dt_s, k, *ref.X1r, *ref.X1r_d, *ref.X1r_dd, *ref.X1r_ddd, *ref.V_chi_gamma_r]))
+
+
+def _reference_from(msg):  # type: ignore[no-untyped-def]
+    from f18_refgen.core.reference import Reference
+
+    d = np.asarray(msg.data)
+    return Reference(d[2:5], d[5:8], d[8:11], d[11:14], d[14:17])
+
+
+class OuterNode(F18Node):
+    """Eqs. (12), (21) (f18_outer_ctrl.core.stepper.OuterStepper) at the outer rate, on state(k) + reference(k)."""
+
+    role = "outer"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.stepper = OuterStepper(OuterController(self.cfg.nominal_outer, self.cfg.outer),
+                                    self.n_outer * self.dt_s)
+        self.use_design_accel = self.cfg.accel_source == "design"
+        self.pub_omega = self._pub("omega_v_cmd")
+        self.pub_thrust = self._pub("thrust_rate_cmd")
+        self._sub("state", self._on_state)
+        self._sub("reference", self._on_reference)
+        self.states: dict[int, np.ndarray] = {}
+        self.refs: dict[int, Any] = {}
+        self.next_k = 0
+
+    def _on_state(self, msg) -> None:  # type: ignore[no-untyped-def]
+        k = int(msg.data[1])
+        if k % self.n_outer == 0 and k >= self.next_k:
+            self.states[k] = np.asarray(msg.data)
+            self._run()
+
+    def _on_reference(self, msg) -> None:  # type: ignore[no-untyped-def]
+        k = int(msg.data[1])
+        if k % self.n_outer == 0 and k >= self.next_k:
+            self.refs[k] = _reference_from(msg)
+            self._run()
+
+    def _run(self) -> None:
+        k = self.next_k
+        while k in self.states and k in self.refs:
+            d = self.states.pop(k)
+            ref = self.refs.pop(k)
+            x = d[2:15]
+            accel = None if self.use_design_accel else d[15:18]
+            try:
+                out = self.stepper.update(x, ref, accel)
+            except F18SilError as exc:  # e.g. B_s singular: say so; the plant's watchdog ends the run
+                self.get_logger().error(f"outer law failed at step {k}: {exc}")
+                return
+            t_ns = k * self.dt_ns
+            self.pub_omega.publish(itf.vector3_msg(t_ns, out.u_c[1:]))
+            self.pub_thrust.publish(itf.labelled_array("thrust_rate_cmd", [k * self.dt_s, k, out.u_c[0], *out.s1]))
+            k += self.n_outer
+            self.next_k = k
+
+
+class InnerNode(F18Node):
+    """Eqs. (31)-(43) (f18_inner_ctrl.core.stepper.InnerStepper) at the inner rate, on state(k) [+ omega_v(k)]."""
+
+    role = "inner"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.stepper = InnerStepper(InnerController(self.cfg.nominal_inner, self.cfg.inner),
+                                    self.n_inner * self.dt_s, self.n_outer * self.dt_s)
+        self.pub_surface = self._pub("surface_cmd")
+        self._sub("state", self._on_state)
+        self._sub("omega_v_cmd", self._on_omega)
+        self.states: dict[int, np.ndarray] = {}
+        self.omegas: dict[int, np.ndarray] = {}
+        self.next_k = 0
+
+    def _on_state(self, msg) -> None:  # type: ignore[no-untyped-def]
+        k = int(msg.data[1])
+        if k % self.n_inner == 0 and k >= self.next_k:
+            self.states[k] = np.asarray(msg.data[2:15])
+            self._run()
+
+    def _on_omega(self, msg) -> None:  # type: ignore[no-untyped-def]
+        k = itf.from_time_msg(msg.header.stamp) // self.dt_ns
+        if k >= self.next_k:
+            self.omegas[k] = np.array([msg.vector.x, msg.vector.y, msg.vector.z])
+            self._run()
+
+    def _run(self) -> None:
+        k = self.next_k
+        while k in self.states and (k % self.n_outer != 0 or k in self.omegas):
+            x = self.states.pop(k)
+            t = k * self.dt_s
+            if k % self.n_outer == 0:
+                self.stepper.on_outer(self.omegas.pop(k), t)
+            out = self.stepper.update(x, t)
+            self.pub_surface.publish(itf.surface_msg(k * self.dt_ns, out.delta_rad))
+            k += self.n_inner
+            self.next_k = k
+
+
+NODE_CLASSES = {"plant": PlantNode, "reference": ReferenceNode, "outer": OuterNode, "inner": InnerNode}
+
+
+def sim_time_overrides(role: str) -> list[Parameter]:
+    """Every node but the plant runs on sim time."""
+    return [] if role == "plant" else [Parameter("use_sim_time", Parameter.Type.BOOL, True)]

@@ -1,0 +1,165 @@
+"""The recorder: every topic of the run to MCAP, serialized messages as they arrive (raw subscriptions; no
+deserialize/serialize), laid out as rosbag2 does. ``log_time`` and ``publish_time`` are the message's own sim-time
+stamp, read straight from the CDR bytes (header stamp, or the step index of a labelled array).
+
+Small chunks (64 KiB) with CRCs, so that a crash loses little (see issue 5). The run manifest (run id, resolved
+scenario, parameter set, version) and, at close, the end state are MCAP metadata records; ``metadata.yaml`` is
+written at close, as rosbag2 does.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+import time
+from pathlib import Path
+from typing import Any
+
+from mcap.writer import CompressionType, Writer
+from rclpy.clock import Clock as RclClock, ClockType
+from rclpy.node import Node
+from rclpy.serialization import serialize_message
+
+from f18_sil import __version__
+from f18_sil.bag import msg_definition, qos_yaml, write_metadata_yaml
+from f18_sil.ros import interfaces as itf
+
+CHUNK_BYTES = 64 * 1024
+
+
+def _type_name(cls: type) -> str:
+    mod = cls.__module__.split(".")  # e.g. std_msgs.msg._float64_multi_array
+    return f"{mod[0]}/msg/{cls.__name__}"
+
+
+class RecorderNode(Node):
+    def __init__(self, bag_dir: Path, run_id: str, manifest: dict[str, Any], dt_ns: int,
+                 expected_counts: dict[str, int], namespace: str = itf.NAMESPACE, compression: str = "none",
+                 **kwargs: Any) -> None:
+        super().__init__("f18_recorder", namespace=namespace, **kwargs)
+        self.bag_dir = Path(bag_dir)
+        self.bag_dir.mkdir(parents=True, exist_ok=True)
+        self.run_id = run_id
+        self.dt_ns = dt_ns
+        self.expected = expected_counts
+        self.mcap_name = f"{run_id}_0.mcap"
+        self._file = open(self.bag_dir / self.mcap_name, "wb")
+        comp = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}[compression]
+        self.writer = Writer(self._file, chunk_size=CHUNK_BYTES, compression=comp, enable_crcs=True)
+        self.writer.start(profile="ros2", library=f"f18-sil {__version__}")
+        self.writer.add_metadata("f18_sil.run", {
+            "run_id": run_id, "version": __version__, "dt_ns": str(dt_ns),
+            "scenario_yaml": manifest.get("scenario_yaml", ""), "params_json": manifest.get("params_json", ""),
+            "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+        self.channels: dict[str, int] = {}
+        self.counts: dict[str, int] = {}
+        self.topic_types: dict[str, str] = {}
+        self.qos_text: dict[str, str] = {}
+        self.first_ns: int | None = None
+        self.last_ns = 0
+        self.end_state: str | None = None
+        self.end_reason = ""
+        self.end_wall: float | None = None
+        self.closed = False
+        self._subs: list[Any] = []
+        self.ready_pub = self.create_publisher(itf.TOPICS["ready"][0], "ready", itf.STATUS_QOS)
+        self._ready_timer = self.create_timer(0.05, self._announce,
+                                              clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        ns = self.get_namespace().rstrip("/")
+        schemas: dict[str, int] = {}
+        for topic, (typ, qos, _, _, _) in itf.TOPICS.items():
+            full = topic if topic.startswith("/") else f"{ns}/{topic}"
+            tname = _type_name(typ)
+            if tname not in schemas:
+                schemas[tname] = self.writer.register_schema(name=tname, encoding="ros2msg",
+                                                             data=msg_definition(tname).encode())
+            qtext = qos_yaml(qos.reliability.name.lower(), qos.durability.name.lower(), qos.depth,
+                             qos.history.name.lower())
+            self.channels[full] = self.writer.register_channel(topic=full, message_encoding="cdr",
+                                                               schema_id=schemas[tname],
+                                                               metadata={"offered_qos_profiles": qtext})
+            self.counts[full] = 0
+            self.topic_types[full] = tname
+            self.qos_text[full] = qtext
+            stamp = self._stamp_reader(typ, topic)
+            self._subs.append(self.create_subscription(
+                typ, topic, lambda raw, full=full, stamp=stamp: self._on_raw(full, raw, stamp), qos, raw=True))
+
+    def _announce(self) -> None:
+        """Say ``ready`` once every subscription has matched a publisher (the plant waits for it)."""
+        if all(sub.get_publisher_count() >= 1 for sub in self._subs):
+            msg = itf.TOPICS["ready"][0]()
+            msg.data = json.dumps({"role": "recorder"})
+            self.ready_pub.publish(msg)
+            self._ready_timer.cancel()
+
+    def _stamp_reader(self, typ: type, topic: str):  # type: ignore[no-untyped-def]
+        """A function raw CDR bytes -> sim-time stamp [ns], or None (use the latest stamp seen)."""
+        if topic in itf.LABELS:
+            n = len(itf.LABELS[topic])
+
+            def from_array(raw: bytes, n: int = n) -> int:
+                # the float64 array ends the message: data[1] (the step index k) is 8 n - 8 bytes before the end
+                return int(struct.unpack_from("<d", raw, len(raw) - 8 * n + 8)[0]) * self.dt_ns
+
+            check = serialize_message(itf.labelled_array(topic, [0.0, 7.0] + [0.0] * (n - 2)))
+            if from_array(check) != 7 * self.dt_ns:
+                raise RuntimeError(f"recorder: cannot locate the step index in {topic}'s CDR layout")
+            return from_array
+        if typ.__name__ in ("Clock", "Odometry", "JointState", "Vector3Stamped"):
+            # CDR: 4-byte encapsulation header, then builtin_interfaces/Time (int32 sec, uint32 nanosec) first
+            return lambda raw: struct.unpack_from("<i", raw, 4)[0] * 1_000_000_000 + struct.unpack_from("<I", raw, 8)[0]
+        return lambda raw: None
+
+    def _on_raw(self, topic: str, raw: bytes, stamp) -> None:  # type: ignore[no-untyped-def]
+        if self.closed:
+            return
+        t = stamp(raw)
+        if t is None:
+            t = self.last_ns
+        if topic.endswith("/run_status"):
+            self._on_status(raw)
+        self.last_ns = max(self.last_ns, t)
+        if self.first_ns is None:
+            self.first_ns = t
+        self.writer.add_message(self.channels[topic], log_time=t, data=raw, publish_time=t,
+                                sequence=self.counts[topic])
+        self.counts[topic] += 1
+
+    def _on_status(self, raw: bytes) -> None:
+        from rclpy.serialization import deserialize_message
+        from std_msgs.msg import String
+
+        st = json.loads(deserialize_message(raw, String).data)
+        if st.get("state") in ("COMPLETED", "ABORTED"):
+            self.end_state, self.end_reason = st["state"], st.get("reason", "")
+            self.end_wall = time.monotonic()
+
+    def complete(self) -> bool:
+        """True once the run has ended and every expected message is in (or a grace period has passed)."""
+        if self.end_state is None:
+            return False
+        if self.end_state == "COMPLETED":
+            have_all = all(self.counts.get(t, 0) >= n for t, n in self.expected.items())
+            return have_all or time.monotonic() - (self.end_wall or 0.0) > 10.0
+        return time.monotonic() - (self.end_wall or 0.0) > 1.0
+
+    def close(self, end_state: str | None = None, reason: str = "") -> None:
+        """Finish the MCAP (summary, CRCs) and write metadata.yaml. Idempotent; called from ``finally``."""
+        if self.closed:
+            return
+        self.closed = True
+        state = end_state or self.end_state or "ABORTED"
+        why = reason or self.end_reason or "recorder stopped before the run ended"
+        missing = {t: n - self.counts.get(t, 0) for t, n in self.expected.items() if self.counts.get(t, 0) < n}
+        if state == "COMPLETED" and missing:
+            state, why = "ABORTED", f"messages missing at close: {missing}"
+        end = {"end_state": state, "reason": why, "counts": json.dumps(self.counts)}
+        self.writer.add_metadata("f18_sil.end", end)
+        self.writer.finish()
+        self._file.close()
+        topics = [{"name": t, "type": self.topic_types[t], "qos": self.qos_text[t], "count": c}
+                  for t, c in self.counts.items()]
+        write_metadata_yaml(self.bag_dir, self.mcap_name, topics, self.first_ns or 0, self.last_ns,
+                            {"run_id": self.run_id, "end_state": state, "reason": why})
+        self.final_state = state

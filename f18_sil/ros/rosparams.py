@@ -1,0 +1,145 @@
+"""ROS parameters derived from the scenario schema (f18_sil.core.scenario.SCHEMA): one parameter per scenario key,
+dotted names (``outer.k_v0``), declared with a descriptor (description, range). A node rebuilds the scenario document
+from its parameters and validates it with the core (``scenario.build``): a bad value is refused at start-up with the
+core's message, which names the key and its allowed range.
+
+Keys without a value in the scenario (``flight_condition.altitude_ft``...) are declared with a sentinel: ``nan`` for
+numbers, ``""`` for strings. ``maneuver.segments`` (a list of mappings) travels as the YAML string
+``maneuver.segments_yaml``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import yaml
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.node import Node
+
+from f18_sil.core import scenario as sc
+
+#: Which scenario sections each node declares (the rest of a document takes the schema defaults there).
+NODE_SECTIONS = {
+    "plant": ("name", "duration_s", "flight_condition", "params", "rates", "outer.accel_source"),
+    "reference": ("name", "duration_s", "flight_condition", "params", "rates", "maneuver", "reference"),
+    "outer": ("name", "flight_condition", "params", "rates", "uncertainty", "outer"),
+    "inner": ("name", "flight_condition", "params", "rates", "uncertainty", "inner"),
+    "recorder": ("name", "duration_s", "rates"),
+}
+
+_MEANING = {
+    "duration_s": "simulated time [s]", "flight_condition": "trim (preset or altitude_ft/mach)",
+    "params": "parameter set options", "rates": "loop rates [Hz]", "outer": "outer SMC, Eqs. (12), (21)",
+    "inner": "inner finite-time/STW, Eqs. (31)-(43)", "uncertainty": "design-model error (ERRATA E10)",
+    "maneuver": "command profile", "reference": "Eq. (44) filters", "name": "scenario name",
+}
+
+
+def _leaves(schema: dict[str, Any], prefix: str = "") -> list[tuple[str, tuple]]:
+    out = []
+    for k, v in schema.items():
+        name = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out += _leaves(v, name + ".")
+        else:
+            out.append((name, v))
+    return out
+
+
+LEAVES = dict(_leaves(sc.SCHEMA))
+
+
+def _wanted(name: str, sections: tuple[str, ...]) -> bool:
+    return any(name == s or name.startswith(s + ".") for s in sections)
+
+
+def _to_ros(name: str, spec: tuple, value: Any) -> tuple[str, Any]:
+    typ = spec[0]
+    if name == "maneuver.segments":
+        return "maneuver.segments_yaml", "" if value is None else yaml.safe_dump(value)
+    if value is None:
+        return name, float("nan") if typ is sc._NUM else ""
+    if typ is sc._NUM:
+        return name, float(value)
+    if typ is list:
+        return name, [str(v) for v in value]
+    return name, value
+
+
+def flatten(resolved: dict[str, Any], sections: tuple[str, ...]) -> dict[str, Any]:
+    """ROS parameter name -> value for one node, from a resolved scenario."""
+    out = {}
+    for name, spec in LEAVES.items():
+        if not _wanted(name, sections):
+            continue
+        node: Any = resolved
+        for part in name.split("."):
+            node = node[part]
+        rname, v = _to_ros(name, spec, node)
+        out[rname] = v
+    return out
+
+
+def descriptor(name: str, spec: tuple) -> ParameterDescriptor:
+    typ, check, default = spec
+    head = name.split(".")[0]
+    d = ParameterDescriptor(description=f"{_MEANING.get(head, head)}: scenario key '{name}' (docs/SCENARIOS.md)")
+    if typ is sc._NUM and isinstance(check, tuple) and callable(check[0]):
+        d.additional_constraints = f"range {check[1]}; nan = not set" if default is None else f"range {check[1]}"
+        lo_hi = check[1][1:-1].split(", ")
+        try:
+            lo, hi = float(lo_hi[0]), float(lo_hi[1])
+        except ValueError:
+            lo = hi = math.inf
+        if default is not None and math.isfinite(lo) and math.isfinite(hi):
+            # inclusive bounds; open ends are enforced exactly by the core's validation of the rebuilt scenario
+            d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
+    elif isinstance(check, tuple):
+        d.additional_constraints = f"one of {list(check)}"
+    return d
+
+
+def declare(node: Node, role: str) -> None:
+    for name, spec in LEAVES.items():
+        if not _wanted(name, NODE_SECTIONS[role]):
+            continue
+        rname, default = _to_ros(name, spec, spec[2])
+        node.declare_parameter(rname, default, descriptor(name, spec))
+
+
+def document(node: Node, role: str) -> dict[str, Any]:
+    """The scenario document a node's parameters describe (unset keys omitted: the schema defaults apply)."""
+    doc: dict[str, Any] = {}
+    for name, spec in LEAVES.items():
+        if not _wanted(name, NODE_SECTIONS[role]):
+            continue
+        rname = "maneuver.segments_yaml" if name == "maneuver.segments" else name
+        v = node.get_parameter(rname).value
+        if name == "maneuver.segments":
+            v = yaml.safe_load(v) if v else None
+        elif isinstance(v, float) and math.isnan(v):
+            v = None
+        elif v == "" and spec[2] is None:
+            v = None
+        elif spec[0] is list:
+            v = list(v)
+        if v is None:
+            continue
+        parts = name.split(".")
+        d = doc
+        for p in parts[:-1]:
+            d = d.setdefault(p, {})
+        d[parts[-1]] = v
+    return doc
+
+
+def write_params_file(resolved: dict[str, Any], path: Path) -> Path:
+    """One ROS 2 parameters file for all nodes (``/**`` matches every node), as ``--params-file`` reads it."""
+    all_sections = tuple(sorted({s for v in NODE_SECTIONS.values() for s in v}))
+    # unset keys (nan, "") are left out: each node declares them with that sentinel as its default
+    flat = {k: v for k, v in flatten(resolved, all_sections).items()
+            if not (isinstance(v, float) and math.isnan(v)) and v != ""}
+    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": flat}}, sort_keys=True))
+    return path

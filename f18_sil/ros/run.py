@@ -1,0 +1,171 @@
+"""Entry points: one console script per node (``f18-plant``, ``f18-reference``, ``f18-outer``, ``f18-inner``,
+``f18-recorder``), each accepting ``--ros-args`` as ``ros2 run`` passes them; and the composed runner (every node in
+one process and one executor, as a component container would).
+
+Exit codes: 0 completed (or stopped by SIGINT after the run), 2 rejected input (a parameter refused at start-up),
+3 aborted (a fault during the run), 1 internal error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+import rclpy
+import yaml
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+
+from f18_sil.core.errors import ScenarioError
+from f18_sil.ros.nodes import NODE_CLASSES, PlantNode
+
+EXIT_OK, EXIT_INTERNAL, EXIT_REJECTED, EXIT_ABORTED = 0, 1, 2, 3
+
+
+def expected_counts(duration_s: float, plant_hz: float, inner_hz: float, outer_hz: float,
+                    namespace: str = "/f18") -> dict[str, int]:
+    """Messages a completed lockstep run publishes on each topic (run_status: RUNNING and the end state)."""
+    n = int(round(duration_s * plant_hz))
+    n_in, n_out = round(plant_hz / inner_hz), round(plant_hz / outer_hz)
+    ns = namespace.rstrip("/")
+    return {"/clock": n + 1, f"{ns}/state": n + 1, f"{ns}/reference": n + 1, f"{ns}/odom": n // n_in + 1,
+            f"{ns}/surface_cmd": n // n_in + 1, f"{ns}/omega_v_cmd": n // n_out + 1,
+            f"{ns}/thrust_rate_cmd": n // n_out + 1, f"{ns}/run_status": 2, f"{ns}/ready": 3}
+
+
+def _spin_until(executor: Any, done: Any, poll_s: float = 0.05) -> None:
+    """Spin until ``done()`` is true or the context shuts down (SIGINT). A plain spin_once loop: with rclpy 7.1.6's
+    EventsExecutor, ``spin()`` and ``spin_until_future_complete()`` dispatched nothing in a stand-alone node
+    process here (measured; the same calls worked in one process with an explicit context)."""
+    ctx = executor.context
+    while not done() and ctx.ok():
+        executor.spin_once(timeout_sec=poll_s)
+
+
+def node_main(role: str, argv: list[str] | None = None) -> int:
+    argv = sys.argv if argv is None else argv
+    rclpy.init(args=argv)
+    node = None
+    rc = EXIT_OK
+    try:
+        node = NODE_CLASSES[role]()
+        executor = EventsExecutor()
+        executor.add_node(node)
+        if isinstance(node, PlantNode):
+            _spin_until(executor, lambda: node.end_state is not None)
+            for pub in (node.pub_state, node.pub_status, node.pub_clock):
+                pub.wait_for_all_acked(rclpy.duration.Duration(seconds=5.0))
+            rc = EXIT_OK if node.end_state == "COMPLETED" else EXIT_ABORTED
+        else:
+            _spin_until(executor, lambda: False)
+    except ScenarioError as exc:
+        print(f"f18_{role}: parameter refused: {exc}", file=sys.stderr)
+        rc = EXIT_REJECTED
+    except (KeyboardInterrupt, ExternalShutdownException):
+        rc = EXIT_OK
+    except Exception:  # noqa: BLE001 - a crash is an internal error with its traceback, never a silent exit
+        traceback.print_exc()
+        rc = EXIT_INTERNAL
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return rc
+
+
+def plant_main() -> int:
+    return node_main("plant")
+
+
+def reference_main() -> int:
+    return node_main("reference")
+
+
+def outer_main() -> int:
+    return node_main("outer")
+
+
+def inner_main() -> int:
+    return node_main("inner")
+
+
+def recorder_main(argv: list[str] | None = None) -> int:
+    """``f18-recorder --manifest RUN.yaml [--ros-args ...]``: records until the run ends, then closes the bag."""
+    from rclpy.utilities import remove_ros_args
+
+    from f18_sil.ros.recorder import RecorderNode
+
+    argv = sys.argv if argv is None else argv
+    ap = argparse.ArgumentParser(prog="f18-recorder")
+    ap.add_argument("--manifest", required=True, help="run manifest written by the launcher")
+    args = ap.parse_args(remove_ros_args(argv)[1:])
+    man = yaml.safe_load(Path(args.manifest).read_text())
+    rclpy.init(args=argv)
+    node = None
+    rc = EXIT_OK
+    try:
+        node = RecorderNode(Path(man["bag_dir"]), man["run_id"], man, int(man["dt_ns"]), man["expected_counts"],
+                            compression=man.get("compression", "none"))
+        executor = EventsExecutor()
+        executor.add_node(node)
+        _spin_until(executor, node.complete)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:  # noqa: BLE001
+        traceback.print_exc()
+        rc = EXIT_INTERNAL
+    finally:
+        if node is not None:
+            node.close()  # in finally: a SIGINT still leaves a closed, marked bag
+            rc = rc or (EXIT_OK if node.final_state == "COMPLETED" else EXIT_ABORTED)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return rc
+
+
+def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "/f18",
+                 wait_for_recorder: bool = True, record: bool = True, extra_args: list[str] | None = None,
+                 context: Any = None) -> tuple[str, str, dict[str, Any]]:
+    """Every node in one process, one EventsExecutor. Returns (end_state, reason, the nodes by role)."""
+    from f18_sil.ros.recorder import RecorderNode
+
+    args = ["f18-composed", "--ros-args", "-r", f"__ns:={namespace}", "--params-file", str(params_file)]
+    args += extra_args or []
+    own_context = context is None
+    if own_context:
+        context = rclpy.Context()
+        rclpy.init(context=context)  # arguments go to each node (cli_args), not to the context
+    nodes: dict[str, Any] = {}
+    executor = EventsExecutor(context=context)
+    try:
+        from rclpy.parameter import Parameter
+
+        for role in ("reference", "outer", "inner"):
+            nodes[role] = NODE_CLASSES[role](context=context, cli_args=args[1:], parameter_overrides=[
+                Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+        nodes["plant"] = PlantNode(context=context, cli_args=args[1:], parameter_overrides=[
+            Parameter("wait_for_recorder", Parameter.Type.BOOL, bool(record and wait_for_recorder))])
+        if record:
+            nodes["recorder"] = RecorderNode(Path(manifest["bag_dir"]), manifest["run_id"], manifest,
+                                             int(manifest["dt_ns"]), manifest["expected_counts"], namespace=namespace,
+                                             context=context, compression=manifest.get("compression", "none"),
+                                             parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL,
+                                                                            True)])
+        for n in nodes.values():
+            executor.add_node(n)
+        plant = nodes["plant"]
+        rec = nodes.get("recorder")
+        _spin_until(executor, lambda: plant.end_state is not None and (rec is None or rec.complete()))
+        return plant.end_state or "ABORTED", plant.end_reason, nodes
+    finally:
+        if "recorder" in nodes:
+            nodes["recorder"].close()
+        for n in nodes.values():
+            n.destroy_node()
+        executor.shutdown()
+        if own_context:
+            rclpy.try_shutdown(context=context)
