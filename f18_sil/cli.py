@@ -106,6 +106,12 @@ def build_parser() -> argparse.ArgumentParser:
     me.add_argument("--json", action="store_true", help="print metrics.json instead of the table")
     me.set_defaults(func=cmd_metrics)
 
+    rp = sub.add_parser("replay", help="publish a bag again with /clock (like ros2 bag play --clock)")
+    rp.add_argument("bag")
+    rp.add_argument("--rate", type=float, default=1.0, help="playback rate (0: as fast as possible)")
+    rp.add_argument("--topics", nargs="+", default=None, help="only these topics")
+    rp.set_defaults(func=cmd_replay)
+
     pl = sub.add_parser("plot", help="the figures of a recorded run")
     pl.add_argument("bag")
     pl.add_argument("--out", required=True)
@@ -145,6 +151,20 @@ def cmd_metrics(args: argparse.Namespace) -> int:
     print(f"{contents.path}: {name or '?'}, {contents.end_state} ({contents.reason})")
     print(metrics_table({"paper": paper, "bag": m} if paper else {"bag": m}))
     for t, n in sorted(contents.counts.items()):
+        print(f"  {t}: {n} messages")
+    return EXIT_OK
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from f18_sil.bag import BagError
+    from f18_sil.ros.replay import replay
+
+    try:
+        counts = replay(args.bag, args.rate, args.topics)
+    except BagError as exc:
+        print(f"f18-sil replay: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    for t, n in sorted(counts.items()):
         print(f"  {t}: {n} messages")
     return EXIT_OK
 

@@ -11,3 +11,9 @@ def params(request):
 @pytest.fixture(scope="session")
 def fc1():
     return load_params(condition="FC1")
+
+import os
+
+# Every test run is isolated: localhost-only discovery, no deprecated override; each graph test leases its own domain.
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.pop("ROS_LOCALHOST_ONLY", None)

@@ -113,8 +113,9 @@ def metrics_table(columns: dict[str, dict[str, Any] | None], markdown: bool = Fa
                 row.append(_num(float(v)))
         rows.append(row)
     if markdown:
+        esc = [[c.replace("|", "\\|") for c in r] for r in rows]  # |E_r| in a label must not split the cell
         lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-        lines += ["| " + " | ".join(r) + " |" for r in rows]
+        lines += ["| " + " | ".join(r) + " |" for r in esc]
         return "\n".join(lines)
     widths = [max(len(r[i]) for r in rows + [header]) for i in range(len(header))]
     fmt = "  ".join(f"{{:<{w}}}" for w in widths)

@@ -152,16 +152,17 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
         plant_rc = None
         while plant_rc is None:
             plant_rc = procs["plant"].poll()
-            early = [r for r, p in procs.items() if r != "plant" and p.poll() is not None]
+            # a controller gone before the plant: the run cannot complete (the recorder may finish first: it closes
+            # as soon as the end state and every message are in, while the plant still waits for acknowledgements)
+            early = [r for r in ("reference", "outer", "inner") if procs[r].poll() is not None]
             if early and plant_rc is None:
-                # a node refused its parameters or died: the run cannot complete
                 time.sleep(0.5)
                 plant_rc = procs["plant"].poll()
                 if plant_rc is None:
                     stop(procs["plant"])
-                    plant_rc = 3 if all(procs[r].returncode != 2 for r in early) else 2
+                    plant_rc = 2 if any(procs[r].returncode == 2 for r in early) else 3
                 break
-            if time.monotonic() > deadline:
+            if plant_rc is None and time.monotonic() > deadline:
                 stop(procs["plant"])
                 plant_rc = 3
                 break

@@ -20,6 +20,7 @@ import time
 from typing import Any
 
 import numpy as np
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.clock import Clock as RclClock, ClockType
@@ -46,7 +47,10 @@ class F18Node(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(f"f18_{self.role}", **kwargs)
-        rosparams.declare(self, self.role)
+        try:
+            rosparams.declare(self, self.role)
+        except ParameterException as exc:  # a -p override outside the descriptor's range or of the wrong type
+            raise sc.ScenarioError(f"ROS parameter refused: {exc}") from exc
         self.scenario = sc.build(rosparams.document(self, self.role))  # ScenarioError: refused at start-up
         cfg = self.scenario.config
         self.cfg = cfg

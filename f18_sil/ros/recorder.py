@@ -109,14 +109,23 @@ class RecorderNode(Node):
         if typ.__name__ in ("Clock", "Odometry", "JointState", "Vector3Stamped"):
             # CDR: 4-byte encapsulation header, then builtin_interfaces/Time (int32 sec, uint32 nanosec) first
             return lambda raw: struct.unpack_from("<i", raw, 4)[0] * 1_000_000_000 + struct.unpack_from("<I", raw, 8)[0]
-        return lambda raw: None
+        # run_status / ready: rare JSON strings; their time is the step k they carry (ready: before step 0)
+        return lambda raw: int(self._status_json(raw).get("k", 0)) * self.dt_ns
+
+    @staticmethod
+    def _status_json(raw: bytes) -> dict[str, Any]:
+        from rclpy.serialization import deserialize_message
+        from std_msgs.msg import String
+
+        try:
+            return dict(json.loads(deserialize_message(raw, String).data))
+        except (ValueError, TypeError):
+            return {}
 
     def _on_raw(self, topic: str, raw: bytes, stamp) -> None:  # type: ignore[no-untyped-def]
         if self.closed:
             return
         t = stamp(raw)
-        if t is None:
-            t = self.last_ns
         if topic.endswith("/run_status"):
             self._on_status(raw)
         self.last_ns = max(self.last_ns, t)
@@ -127,10 +136,7 @@ class RecorderNode(Node):
         self.counts[topic] += 1
 
     def _on_status(self, raw: bytes) -> None:
-        from rclpy.serialization import deserialize_message
-        from std_msgs.msg import String
-
-        st = json.loads(deserialize_message(raw, String).data)
+        st = self._status_json(raw)
         if st.get("state") in ("COMPLETED", "ABORTED"):
             self.end_state, self.end_reason = st["state"], st.get("reason", "")
             self.end_wall = time.monotonic()

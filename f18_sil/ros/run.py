@@ -129,7 +129,7 @@ def recorder_main(argv: list[str] | None = None) -> int:
 
 def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "/f18",
                  wait_for_recorder: bool = True, record: bool = True, extra_args: list[str] | None = None,
-                 context: Any = None) -> tuple[str, str, dict[str, Any]]:
+                 context: Any = None, domain_id: int | None = None) -> tuple[str, str, dict[str, Any]]:
     """Every node in one process, one EventsExecutor. Returns (end_state, reason, the nodes by role)."""
     from f18_sil.ros.recorder import RecorderNode
 
@@ -138,7 +138,7 @@ def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "
     own_context = context is None
     if own_context:
         context = rclpy.Context()
-        rclpy.init(context=context)  # arguments go to each node (cli_args), not to the context
+        rclpy.init(context=context, domain_id=domain_id)  # arguments go to each node (cli_args)
     nodes: dict[str, Any] = {}
     executor = EventsExecutor(context=context)
     try:

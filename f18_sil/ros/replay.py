@@ -1,0 +1,96 @@
+"""``f18-sil replay BAG [--rate R] [--topics T ...]``: publish a bag again, like ``ros2 bag play --clock``.
+
+Messages go out serialized, as recorded, on their recorded topics and types, paced by their log times divided by
+``rate`` on the steady clock (``--rate 0``: as fast as the readers take them). ``/clock`` is published from the
+recorded clock messages when the bag has them (a lockstep bag does: exact sim time), otherwise synthesised at each
+message's log time.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from pathlib import Path
+from typing import Any
+
+from f18_sil.bag import BagError, find_mcap
+
+
+def _msg_class(type_name: str) -> type:
+    pkg, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+def iter_raw(bag: str | Path, topics: list[str] | None = None):  # type: ignore[no-untyped-def]
+    """(topic, type name, log_time ns, raw bytes) in log-time order."""
+    from mcap.reader import make_reader
+
+    path = find_mcap(bag)
+    try:
+        with open(path, "rb") as f:
+            reader = make_reader(f)
+            for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
+                yield channel.topic, schema.name if schema else "", message.log_time, message.data
+    except BagError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - damaged file: one clear message
+        raise BagError(f"{path}: unreadable MCAP ({type(exc).__name__}: {exc})") from exc
+
+
+def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, context: Any = None,
+           domain_id: int | None = None, settle_s: float = 1.0) -> dict[str, int]:
+    """Publish the bag; returns messages published per topic."""
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+    from rosgraph_msgs.msg import Clock
+
+    from f18_sil.ros.interfaces import LOCKSTEP_QOS, STATUS_QOS
+
+    if rate < 0:
+        raise BagError(f"--rate = {rate} is out of range; allowed: >= 0 (0: as fast as possible)")
+    messages = list(iter_raw(bag, topics))
+    if not messages:
+        raise BagError(f"{bag}: nothing to replay (topics {topics or 'all'})")
+    have_clock = any(t == "/clock" for t, _, _, _ in messages)
+    own = context is None
+    if own:
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=domain_id)
+    node = rclpy.create_node("f18_replay", context=context)
+    executor = EventsExecutor(context=context)
+    executor.add_node(node)
+    pubs: dict[str, Any] = {}
+    counts: dict[str, int] = {}
+    try:
+        for t, tname, _, _ in messages:
+            if t not in pubs:
+                qos = STATUS_QOS if t.endswith(("/run_status", "/ready")) else LOCKSTEP_QOS
+                pubs[t] = node.create_publisher(_msg_class(tname), t, qos)
+                counts[t] = 0
+        if not have_clock:
+            pubs["/clock"] = node.create_publisher(Clock, "/clock", LOCKSTEP_QOS)
+        # let subscribers match before the first message (VOLATILE topics)
+        t_end = time.monotonic() + settle_s
+        while time.monotonic() < t_end:
+            executor.spin_once(timeout_sec=0.02)
+        t0_bag = messages[0][2]
+        t0_wall = time.monotonic()
+        for topic, _, log_ns, raw in messages:
+            if rate > 0:
+                due = t0_wall + (log_ns - t0_bag) / 1e9 / rate
+                while (now := time.monotonic()) < due:
+                    executor.spin_once(timeout_sec=min(0.01, due - now))
+            if not have_clock:
+                c = Clock()
+                c.clock.sec, c.clock.nanosec = log_ns // 1_000_000_000, log_ns % 1_000_000_000
+                pubs["/clock"].publish(c)
+            pubs[topic].publish(raw)
+            counts[topic] += 1
+        for p in pubs.values():
+            p.wait_for_all_acked(rclpy.duration.Duration(seconds=5.0))
+        return counts
+    finally:
+        node.destroy_node()
+        executor.shutdown()
+        if own:
+            rclpy.try_shutdown(context=context)

@@ -1,0 +1,179 @@
+"""The ROS 2 graph: real nodes in-process (one executor) against the core's multirate run, bag contents, replay,
+the multi-process launcher, and two launches at once. Each test leases its own ROS domain."""
+
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from f18_sil.bag import bag_metrics, read_bag
+from f18_sil.core import scenario as sc
+from f18_sil.core.closed_loop import simulate
+from f18_sil.core.metrics import metrics_of_run
+from f18_sil.ros.launch import domain_lease, prepare_run
+from f18_sil.ros.run import run_composed
+
+SETTING = ["uncertainty.factor=0.7", "inner.omega_v_dot_source=foh"]
+
+
+@pytest.fixture(scope="module")
+def composed(tmp_path_factory):
+    """12 s of the FC1 turn (10 s of trim, 2 s of the maneuver) through the composed graph, recorded."""
+    scen = sc.load("paper-fc1-turn", ["duration_s=12"] + SETTING)
+    setup = prepare_run(scen, tmp_path_factory.mktemp("bags"), run_id="composed-12s")
+    with domain_lease() as domain:
+        state, reason, _ = run_composed(setup.manifest, setup.params_file, domain_id=domain)
+    return {"setup": setup, "scen": scen, "state": state, "reason": reason, "bag": read_bag(setup.bag_dir),
+            "core": simulate(scen.config, "multirate")}
+
+
+def test_lockstep_graph_equals_core_multirate(composed):
+    assert composed["state"] == "COMPLETED", composed["reason"]
+    s, core = composed["bag"].series, composed["core"]
+    assert s["x"].shape == core.x.shape == (12001, 13)
+    # the same discrete law on the same inputs: equal to 1e-9 in every state (measured: bit-identical)
+    np.testing.assert_allclose(s["x"], core.x, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(s["delta_rad"], core.delta_rad, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(s["X1r_ft"], core.X1r_ft, rtol=0, atol=1e-9)
+    assert np.max(np.abs(core.x[-1, 9:12])) > 1e-3  # the maneuver had started: a non-trivial comparison
+
+
+def test_bag_metrics_equal_in_process_metrics(composed):
+    assert bag_metrics(composed["bag"]) == metrics_of_run(composed["core"])
+
+
+def test_bag_topics_counts_and_stamps(composed):
+    c = composed["bag"]
+    n = 12000
+    assert c.counts["/f18/state"] == n + 1 and c.counts["/clock"] == n + 1 and c.counts["/f18/reference"] == n + 1
+    assert c.counts["/f18/surface_cmd"] == n // 2 + 1  # 500 Hz
+    assert c.counts["/f18/odom"] == n // 2 + 1
+    assert c.counts["/f18/omega_v_cmd"] == n // 20 + 1 and c.counts["/f18/thrust_rate_cmd"] == n // 20 + 1  # 50 Hz
+    assert c.topics["/f18/odom"] == "nav_msgs/msg/Odometry" and c.topics["/f18/surface_cmd"] == "sensor_msgs/msg/JointState"
+    np.testing.assert_array_equal(c.series["t_s"], np.arange(n + 1) * 1e-3)
+    from mcap.reader import make_reader
+
+    with open(c.path, "rb") as f:
+        r = make_reader(f)
+        assert r.get_header().profile == "ros2"
+        summary = r.get_summary()
+        assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+        assert {ch.message_encoding for ch in summary.channels.values()} == {"cdr"}
+        assert all("offered_qos_profiles" in ch.metadata for ch in summary.channels.values())
+        stamps = {}
+        for _, ch, m in r.iter_messages(topics=["/f18/surface_cmd", "/f18/omega_v_cmd"]):
+            stamps.setdefault(ch.topic, []).append(m.log_time)
+    assert np.all(np.diff(stamps["/f18/surface_cmd"]) == 2_000_000)  # 2 ms apart, sim time
+    assert np.all(np.diff(stamps["/f18/omega_v_cmd"]) == 20_000_000)
+
+
+def test_bag_describes_itself(composed):
+    c, setup = composed["bag"], composed["setup"]
+    run = c.metadata["f18_sil.run"]
+    assert run["run_id"] == "composed-12s" and yaml.safe_load(run["scenario_yaml"])["duration_s"] == 12.0
+    assert json.loads(run["params_json"])["name"] == "FC1"
+    assert c.metadata["f18_sil.end"]["end_state"] == "COMPLETED"
+    meta = yaml.safe_load((setup.bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["storage_identifier"] == "mcap" and meta["relative_file_paths"] == ["composed-12s_0.mcap"]
+    assert meta["custom_data"]["end_state"] == "COMPLETED"
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    assert counts["/f18/state"] == 12001
+
+
+def test_replayed_and_rerecorded_bag_holds_the_same_messages(composed, tmp_path):
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+
+    from f18_sil.ros.recorder import RecorderNode
+    from f18_sil.ros.replay import iter_raw
+
+    src = composed["setup"].bag_dir
+    expected = {t: n for t, n in composed["bag"].counts.items() if not t.endswith("/ready")}
+    with domain_lease() as domain:
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=domain)
+        rec = RecorderNode(tmp_path / "again", "again", {}, 1_000_000, expected, context=ctx)
+        ex = EventsExecutor(context=ctx)
+        ex.add_node(rec)
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+        proc = subprocess.Popen([sys.executable, "-m", "f18_sil.cli", "replay", str(src), "--rate", "0"], env=env)
+        t_end = time.monotonic() + 120
+        while not rec.complete() and time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+        rec.close()
+        assert proc.wait(timeout=60) == 0
+        rec.destroy_node()
+        ex.shutdown()
+        rclpy.try_shutdown(context=ctx)
+    from rclpy.serialization import deserialize_message
+
+    from f18_sil.ros.replay import _msg_class
+
+    def msgs(bag):
+        """topic -> [(log time, message)], deserialized: the transport may re-pad a CDR buffer's tail."""
+        out = {}
+        for topic, tname, log_ns, raw in iter_raw(bag):
+            if not topic.endswith("/ready"):
+                out.setdefault(topic, []).append((log_ns, deserialize_message(bytes(raw), _msg_class(tname))))
+        return out
+
+    a, b = msgs(src), msgs(tmp_path / "again")
+    assert set(a) == set(b)
+    for t in a:
+        key = lambda m: m[0]  # noqa: E731
+        assert len(a[t]) == len(b[t]), t
+        assert all(x == y for x, y in zip(sorted(a[t], key=key), sorted(b[t], key=key))), t
+
+
+def _launch(tmp_path, tag, extra):
+    cmd = [sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--set", "duration_s=2",
+           "--bag-dir", str(tmp_path / tag), "--timeout", "120"] + sum((["--set", s] for s in extra), [])
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _check_launch(proc, tmp_path, tag, extra):
+    out, _ = proc.communicate(timeout=180)
+    assert proc.returncode == 0, out
+    bag = next((tmp_path / tag).iterdir())
+    contents = read_bag(bag)
+    core = simulate(sc.load("paper-fc1-turn", ["duration_s=2"] + extra).config, "multirate")
+    np.testing.assert_allclose(contents.series["x"], core.x, rtol=0, atol=1e-9)
+    assert contents.counts["/f18/state"] == 2001  # no message from the other launch
+    assert json.loads((bag / "metrics.json").read_text()) == metrics_of_run(core)
+    return out
+
+
+def test_two_multiprocess_launches_at_once_do_not_see_each_other(tmp_path):
+    """Each node its own process, as ros2 run starts it; two launches side by side with different settings."""
+    a_set, b_set = SETTING, ["uncertainty.factor=1.2"]
+    a, b = _launch(tmp_path, "a", a_set), _launch(tmp_path, "b", b_set)
+    out_a = _check_launch(a, tmp_path, "a", a_set)
+    out_b = _check_launch(b, tmp_path, "b", b_set)
+    dom = [line.split("ROS_DOMAIN_ID=")[1].split(",")[0] for line in (out_a + out_b).splitlines()
+           if "ROS_DOMAIN_ID=" in line]
+    assert len(dom) == 2 and dom[0] != dom[1]
+
+
+def test_bad_parameter_is_refused_before_anything_starts(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--set", "inner.L_p=-1",
+                        "--bag-dir", str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "inner.L_p = -1 is out of range" in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_node_refuses_a_bad_ros_parameter_override():
+    """A node started as ros2 run would, with a bad -p override: exit 2 and a message naming the parameter."""
+    with domain_lease() as domain:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+        r = subprocess.run([sys.executable, "-c", "import sys; from f18_sil.ros.run import inner_main; "
+                            "sys.exit(inner_main())", "--ros-args", "-p", "inner.mu1:=1.5"],
+                           capture_output=True, text=True, timeout=60, env=env)
+    assert r.returncode == 2, r.stderr
+    assert "inner.mu1" in r.stderr
