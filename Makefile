@@ -12,14 +12,14 @@ $(BIN)/python:
 	$(BIN)/python -m pip install -q --upgrade pip
 
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install -q -e '.[test]'
+	$(BIN)/python -m pip install -q -e '.[ros,test]'
 	@touch $(STAMP)
 
 venv: $(STAMP)
 
-# The main job: a paper maneuver, in-process until the ROS 2 graph lands (issue 3).
+# The main job: the paper's FC1 climbing turn through the ROS 2 graph (one process per node), recorded to bags/.
 run: $(STAMP)
-	$(BIN)/f18-sil simulate paper-fc1-turn --out bags/paper-fc1-turn-$$(date +%Y%m%dT%H%M%S)
+	$(BIN)/f18-sil launch paper-fc1-turn --bag-dir bags
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

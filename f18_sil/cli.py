@@ -99,6 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--composed", action="store_true", help="all nodes in one process (one executor)")
     la.add_argument("--compression", choices=("none", "zstd", "lz4"), default="none", help="MCAP chunk compression")
     la.add_argument("--timeout", type=float, default=3600.0, help="wall-clock limit for the whole run [s]")
+    la.add_argument("--no-plots", action="store_true", help="skip the figures (BAG/figures/)")
     la.set_defaults(func=_cmd_launch)
 
     me = sub.add_parser("metrics", help="metrics of a recorded run, from the bag alone")

@@ -35,7 +35,7 @@ class OuterGains:
     k_b0: float = 1.5
     K1: float = 1.5
     K2: float = 1.5
-    eps: tuple[float, float, float, float] = (0.5, 0.5, 0.5, 0.1)
+    eps: tuple[float, float, float, float] = (3.0, 3.0, 3.0, 0.1)
 
     def __post_init__(self) -> None:
         for n in ("k_v0", "k_v1", "k_v2", "k_b0", "K2"):

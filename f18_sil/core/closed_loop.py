@@ -5,7 +5,9 @@ law runs on the sampled state and its deflections are held; every ``outer`` tick
 sample), then the inner law uses that fresh omega_v. Memory updates are forward Euler over the loop's own period.
 
 ``continuous`` is the paper's setting: every controller state (integrals of Eq. 12, xi, eta, the Eq. 43 filter) is
-an ODE state and the laws are evaluated at every RK4 stage at ``continuous_rate_hz``.
+an ODE state and the laws are evaluated at every RK4 stage at ``continuous_rate_hz``; omega_v_dot comes from
+the Eq. (43) filter on the continuous omega_v (there is no rate transition, so ``inner.omega_v_dot_source`` does not
+apply).
 
 Time is ``t_s = k * dt_s`` (integer k). Each run ends ``completed`` or ``diverged`` (non-finite value or a state out of
 the envelope of the linear aerodynamics), with the step and the quantity named.
@@ -241,9 +243,7 @@ def simulate_continuous(cfg: ClosedLoopConfig) -> RunResult:
     if cfg.accel_source == "measured":
         raise ParameterError("outer.accel_source = 'measured' is not defined in continuous mode (an algebraic loop "
                              "through the elevator lift); allowed there: 'design', 'measured_no_surface'")
-    if cfg.inner.omega_v_dot_source != "filter":
-        raise ParameterError("inner.omega_v_dot_source = 'foh' exists only in multirate mode (a sampled-data "
-                             "rate transition); allowed in continuous mode: 'filter'")
+    # inner.omega_v_dot_source is the multirate rate transition; here omega_v is continuous and Eq. (43) is used
     dt = 1.0 / cfg.rates.continuous_hz
     plant = Plant(cfg.truth, cfg.plant_options)
     sensors = PlantStepper(plant, dt, cfg.accel_source)  # only its accelerometer is used here

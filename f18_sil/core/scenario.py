@@ -88,7 +88,7 @@ SCHEMA: dict[str, Any] = {
     "outer": {
         "k_v0": (_NUM, _rng(0.0), 3.375), "k_v1": (_NUM, _rng(0.0), 6.75), "k_v2": (_NUM, _rng(0.0), 4.5),
         "k_b0": (_NUM, _rng(0.0), 1.5), "K1": (_NUM, _rng(0.0, lo_open=False), 1.5), "K2": (_NUM, _rng(0.0), 1.5),
-        "eps_x": (_NUM, _rng(0.0), 0.5), "eps_y": (_NUM, _rng(0.0), 0.5), "eps_z": (_NUM, _rng(0.0), 0.5),
+        "eps_x": (_NUM, _rng(0.0), 3.0), "eps_y": (_NUM, _rng(0.0), 3.0), "eps_z": (_NUM, _rng(0.0), 3.0),
         "eps_beta": (_NUM, _rng(0.0), 0.1),
         "accel_source": (str, ACCEL_SOURCES, "measured_no_surface"),
     },
@@ -98,7 +98,7 @@ SCHEMA: dict[str, Any] = {
         "mu3": (_NUM, _rng(0.0, 1.0, hi_open=True), 6 / 7),
         "L_p": (_NUM, _rng(0.0), 0.2), "eps": (_NUM, _rng(0.0), 0.001), "tau_s": (_NUM, _rng(0.0), 0.005),
         "f_omega_nominal": (bool, None, False),
-        "omega_v_dot_source": (str, OMEGA_V_DOT_SOURCES, "filter"),
+        "omega_v_dot_source": (str, OMEGA_V_DOT_SOURCES, "foh"),
     },
     "uncertainty": {
         "factor": (_NUM, _rng(0.0, 10.0), 0.3),

@@ -234,6 +234,10 @@ def cmd_launch(args: Any) -> int:
         return 3 if plant_rc == 3 else 1
     metrics = bag_metrics(contents)
     (setup.bag_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    if not args.no_plots:
+        from f18_sil.plots import plot_run
+
+        plot_run(contents.series, setup.bag_dir / "figures", scen.name)
     paper = PAPER_RESULTS.get(scen.name)
     cols = {"paper": paper, "ours (graph, lockstep)": metrics} if paper else {"ours (graph)": metrics}
     sim = metrics["t_final_s"]

@@ -1,7 +1,7 @@
 # The paper's 180 deg climbing turn at FC2 (seed paper, section "Simulation results").
 # Every key of docs/SCENARIOS.md may be set here or with --set; omitted keys take the schema defaults.
 name: paper-fc2-turn
-description: "Paper case: 180 deg climbing turn at FC2, design model with the aerodynamic derivatives at 0.3x (ERRATA E10)"
+description: "Paper case (project setting, docs/RESULTS.md): 180 deg climbing turn at FC2, design model with the aerodynamic derivatives at 0.3x (ERRATA E10)"
 duration_s: 80.0
 mode: multirate
 flight_condition:
@@ -22,10 +22,12 @@ outer:
   k_b0: 1.5
   K1: 1.5
   K2: 1.5
-  # boundary layers of sat(s1/eps) per channel (ERRATA E11, E13): ft/s^2 for x, y, z; rad for beta
-  eps_x: 0.5
-  eps_y: 0.5
-  eps_z: 0.5
+  # boundary layers of sat(s1/eps) per channel (ERRATA E11, E13): ft/s^2 for x, y, z; rad for beta.
+  # 3 ft/s^2 keeps the outer loop's effective gain, 3.3 (K2 + K1/eps) with the 0.3x design model, below the inner
+  # loop's bandwidth (docs/RESULTS.md: 0.5 ft/s^2 chatters or diverges at FC1; 3 holds all four cases)
+  eps_x: 3.0
+  eps_y: 3.0
+  eps_z: 3.0
   eps_beta: 0.1
   accel_source: measured_no_surface
 inner:
@@ -39,7 +41,8 @@ inner:
   eps: 0.001
   tau_s: 0.005
   f_omega_nominal: false
-  omega_v_dot_source: filter
+  # multirate rate transition (ERRATA E14): first-order hold; continuous mode always uses Eq. (43)
+  omega_v_dot_source: foh
 uncertainty:
   factor: 0.3
   coefficients: [C_Lalpha, C_LV, C_Dalpha, C_DV, C_Qbeta, C_QV]

@@ -40,10 +40,18 @@ def test_multirate_is_deterministic():
     assert np.array_equal(a.x, b.x) and np.array_equal(a.delta_rad, b.delta_rad)
 
 
-def test_paper_setting_in_multirate_ends_diverged_with_a_reason():
-    """The literal paper setting (0.3x, Eq. 43 filter) at 50/500 Hz diverges in our surrogate (docs/RESULTS.md):
-    the run must end in a defined state that names the quantity, with finite histories up to there."""
+def test_preset_holds_at_the_paper_uncertainty():
+    """The preset (0.3x design model, eps_xyz = 3 ft/s^2, FOH): 15 s within the bounds the study reports."""
     r = _run([], "multirate")
+    m = metrics_of_run(r)
+    assert not r.diverged and max(m["max_abs_error_ft"]) < 1.0 and max(m["max_abs_deflection_deg"]) < 5.0
+
+
+def test_small_boundary_layers_end_diverged_with_a_reason():
+    """eps = 0.5 ft/s^2 with the Eq. 43 filter at 0.3x diverges in our surrogate (docs/RESULTS.md): the run must end
+    in a defined state that names the quantity, with finite histories up to there."""
+    r = _run(["outer.eps_x=0.5", "outer.eps_y=0.5", "outer.eps_z=0.5", "inner.omega_v_dot_source=filter"],
+             "multirate")
     assert r.diverged and "exceeds the envelope limit" in r.reason
     assert r.t_final_s < 15.0 and np.all(np.isfinite(r.x))
     assert metrics_of_run(r)["diverged"] is True
@@ -52,6 +60,6 @@ def test_paper_setting_in_multirate_ends_diverged_with_a_reason():
 def test_bad_mode_combinations_are_refused():
     from f18_sil.core.errors import ParameterError
 
-    s = sc.load("paper-fc1-turn", ["inner.omega_v_dot_source=foh"], "continuous")
-    with pytest.raises(ParameterError, match="omega_v_dot_source"):
+    s = sc.load("paper-fc1-turn", ["outer.accel_source=measured"], "continuous")
+    with pytest.raises(ParameterError, match="accel_source"):
         simulate(s.config, s.mode)
