@@ -100,6 +100,9 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--compression", choices=("none", "zstd", "lz4"), default="none", help="MCAP chunk compression")
     la.add_argument("--timeout", type=float, default=3600.0, help="wall-clock limit for the whole run [s]")
     la.add_argument("--no-plots", action="store_true", help="skip the figures (BAG/figures/)")
+    la.add_argument("--real-time", nargs="?", type=float, const=1.0, default=None, metavar="FACTOR",
+                    help="pace the plant against the wall clock (FACTOR sim s per wall s, default 1); commands are "
+                         "held when late and missed deadlines counted")
     la.set_defaults(func=_cmd_launch)
 
     me = sub.add_parser("metrics", help="metrics of a recorded run, from the bag alone")
@@ -144,6 +147,7 @@ def cmd_metrics(args: argparse.Namespace) -> int:
     m = bag_metrics(contents)
     m["end_state"], m["end_reason"] = contents.end_state, contents.reason
     m["message_counts"] = contents.counts
+    m["loop_stats"] = contents.loop_stats
     if args.json:
         print(json.dumps(m, indent=2))
         return EXIT_OK
@@ -153,6 +157,10 @@ def cmd_metrics(args: argparse.Namespace) -> int:
     print(metrics_table({"paper": paper, "bag": m} if paper else {"bag": m}))
     for t, n in sorted(contents.counts.items()):
         print(f"  {t}: {n} messages")
+    if contents.loop_stats:
+        from f18_sil.ros.launch import format_loop_stats
+
+        print(format_loop_stats(contents.loop_stats))
     return EXIT_OK
 
 

@@ -15,7 +15,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     manifest = yaml.safe_load(Path(argv[0]).read_text())
     try:
-        state, reason, _ = run_composed(manifest, Path(argv[1]))
+        rt = float(argv[2]) if len(argv) > 2 else 0.0
+        state, reason, _ = run_composed(manifest, Path(argv[1]), real_time_factor=rt)
     except ScenarioError as exc:
         print(f"f18-sil composed: parameter refused: {exc}", file=sys.stderr)
         return EXIT_REJECTED

@@ -104,13 +104,15 @@ def _script(name: str) -> list[str]:
                                                         f"{name[4:]}_main as m; sys.exit(m())"]
 
 
-def node_command(role: str, setup: RunSetup, namespace: str = "/f18") -> list[str]:
+def node_command(role: str, setup: RunSetup, namespace: str = "/f18", real_time_factor: float = 0.0) -> list[str]:
     cmd = _script(f"f18-{role}")
     if role == "recorder":
         cmd += ["--manifest", str(setup.manifest_file)]
     cmd += ["--ros-args", "-r", f"__ns:={namespace}", "--params-file", str(setup.params_file)]
     if role != "plant":
         cmd += ["-p", "use_sim_time:=true"]
+    elif real_time_factor:
+        cmd += ["-p", f"real_time_factor:={float(real_time_factor)}"]
     return cmd
 
 
@@ -136,7 +138,8 @@ def stop(proc: subprocess.Popen, budget_s: float = 5.0) -> int:
     return proc.wait()
 
 
-def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir: Path) -> tuple[int, dict[str, int]]:
+def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir: Path,
+                     real_time_factor: float = 0.0) -> tuple[int, dict[str, int]]:
     """Start the five processes; return (plant exit code, every exit code)."""
     env = child_env(domain_id)
     procs: dict[str, subprocess.Popen] = {}
@@ -145,7 +148,8 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
     try:
         for role in ROLES:
             logs[role] = open(log_dir / f"{role}.log", "w")
-            procs[role] = subprocess.Popen(node_command(role, setup), env=env, stdout=logs[role],
+            procs[role] = subprocess.Popen(node_command(role, setup, real_time_factor=real_time_factor), env=env,
+                                           stdout=logs[role],
                                            stderr=subprocess.STDOUT, start_new_session=True,
                                            preexec_fn=_die_with_parent)
         deadline = time.monotonic() + timeout_s
@@ -207,7 +211,8 @@ def cmd_launch(args: Any) -> int:
                   f"{'composed' if args.composed else 'one process per node'}", flush=True)
             if args.composed:
                 env = child_env(domain)
-                cmd = [sys.executable, "-m", "f18_sil.ros.composed", str(setup.manifest_file), str(setup.params_file)]
+                cmd = [sys.executable, "-m", "f18_sil.ros.composed", str(setup.manifest_file), str(setup.params_file),
+                       str(args.real_time or 0.0)]
                 with open(setup.work_dir / "composed.log", "w") as log:
                     proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
                                             start_new_session=True, preexec_fn=_die_with_parent)
@@ -217,7 +222,8 @@ def cmd_launch(args: Any) -> int:
                         plant_rc = stop(proc) or 3
                 codes = {"composed": plant_rc}
             else:
-                plant_rc, codes = launch_processes(setup, domain, args.timeout, setup.work_dir / "logs")
+                plant_rc, codes = launch_processes(setup, domain, args.timeout, setup.work_dir / "logs",
+                                                   args.real_time or 0.0)
     except sc.ScenarioError as exc:
         print(f"f18-sil launch: {exc}", file=sys.stderr)
         return 2
@@ -245,10 +251,36 @@ def cmd_launch(args: Any) -> int:
           f"({sim / wall:.2f}x real time); exit codes {codes}")
     print(metrics_table(cols))
     print(f"bag: {setup.bag_dir}")
+    if contents.loop_stats:
+        print(format_loop_stats(contents.loop_stats))
     if contents.end_state != "COMPLETED":
         _print_logs(setup.work_dir)
     ok = contents.end_state == "COMPLETED" and plant_rc == 0
     return 0 if ok else (3 if plant_rc in (0, 3) else 1)
+
+
+def format_loop_stats(st: dict[str, Any]) -> str:
+    """Loop timing as seen from the plant (steady clock)."""
+    lines = [f"loop timing: {st.get('sim_s', 0):.2f} s simulated in {st.get('wall_s', 0):.2f} s wall "
+             f"(x{st.get('real_time_factor_achieved', 0):.2f} real time"
+             + (f", requested x{st['real_time_factor_requested']:g}" if st.get("real_time_factor_requested") else
+                ", lockstep") + ")"]
+    for loop in ("inner", "outer"):
+        d = st.get(loop, {})
+        lat, per = d.get("latency", {}), d.get("period", {})
+        row = f"  {loop}: latency state->command p50/p99/max {lat.get('p50_ms', float('nan')):.3f}/" \
+              f"{lat.get('p99_ms', float('nan')):.3f}/{lat.get('max_ms', float('nan')):.3f} ms"
+        if per:
+            row += f"; period p50/p99/max {per['p50_ms']:.3f}/{per['p99_ms']:.3f}/{per['max_ms']:.3f} ms " \
+                   f"(nominal {d.get('nominal_period_ms', 0):.3f})"
+        if "missed_deadlines" in d:
+            row += f"; jitter p99 {d.get('jitter_p99_ms', 0):.3f} ms; missed {d['missed_deadlines']}/{d['deadlines']}"
+        lines.append(row)
+    if "plant_step_lateness" in st and st["plant_step_lateness"]:
+        late = st["plant_step_lateness"]
+        lines.append(f"  plant step lateness p50/p99/max {late['p50_ms']:.3f}/{late['p99_ms']:.3f}/"
+                     f"{late['max_ms']:.3f} ms")
+    return "\n".join(lines)
 
 
 def _print_logs(work_dir: Path, tail: int = 15) -> None:

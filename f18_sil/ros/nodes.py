@@ -98,6 +98,13 @@ class PlantNode(F18Node):
         self.declare_parameter("lockstep_timeout_s", 10.0)
         self.declare_parameter("start_timeout_s", 60.0)
         self.declare_parameter("wait_for_recorder", True)
+        self.declare_parameter("real_time_factor", 0.0)
+        self.rt_factor = float(self.get_parameter("real_time_factor").value)
+        if not (math.isfinite(self.rt_factor) and 0.0 <= self.rt_factor <= 100.0):
+            raise sc.ScenarioError(f"real_time_factor = {self.rt_factor} is out of range; allowed: 0 (lockstep) "
+                                   "or (0, 100] (sim s per wall s)")
+        self.stats = LoopStats(self.n_inner * self.dt_s, self.n_outer * self.dt_s)
+        self._t0_wall = 0.0
         self.timeout_s = float(self.get_parameter("lockstep_timeout_s").value)
         self.start_timeout_s = float(self.get_parameter("start_timeout_s").value)
         if not self.timeout_s > 0 or not self.start_timeout_s > 0:
@@ -151,7 +158,9 @@ class PlantNode(F18Node):
             if self._graph_ready():
                 self.started = True
                 self._t_last_progress = now
-                self._status("RUNNING", "graph connected")
+                self._status("RUNNING", "graph connected"
+                             + (f", real time x{self.rt_factor:g}" if self.rt_factor else ", lockstep"))
+                self._t0_wall = time.monotonic()
                 self._publish_step()
             elif now - self._t_created > self.start_timeout_s:
                 need = {"reference", "outer", "inner", "recorder"} - self.ready_roles
@@ -171,12 +180,67 @@ class PlantNode(F18Node):
     def _on_surface(self, msg) -> None:  # type: ignore[no-untyped-def]
         k = itf.from_time_msg(msg.header.stamp) // self.dt_ns
         self.delta_by_k[k] = np.array(msg.position, dtype=float)
-        self._try_advance()
+        self.stats.arrived("inner", k, time.monotonic())
+        self._t_last_progress = time.monotonic()
+        if self.rt_factor == 0.0:
+            self._try_advance()
 
     def _on_thrust(self, msg) -> None:  # type: ignore[no-untyped-def]
         k = int(msg.data[1])
         self.tdot_by_k[k] = float(msg.data[2])
-        self._try_advance()
+        self.stats.arrived("outer", k, time.monotonic())
+        self._t_last_progress = time.monotonic()
+        if self.rt_factor == 0.0:
+            self._try_advance()
+
+    # -- real time ----------------------------------------------------------------------------------------------------
+    def next_due_s(self) -> float:
+        """Seconds of wall time until the next plant step is due (real time), or a polling period (lockstep)."""
+        if self.rt_factor == 0.0 or not self.started or self.end_state is not None:
+            return 0.05
+        due = self._t0_wall + (self.stepper.k + 1) * self.dt_s / self.rt_factor
+        return max(0.0, due - time.monotonic())
+
+    def rt_poll(self) -> None:
+        """Real time: take every step that is due. The newest command at or before the step is applied (held when
+        late); a command for the step itself missing at that moment is a missed deadline."""
+        if self.rt_factor == 0.0 or not self.started:
+            return
+        while self.end_state is None:
+            k = self.stepper.k
+            due = self._t0_wall + (k + 1) * self.dt_s / self.rt_factor
+            now = time.monotonic()
+            if now < due:
+                return
+            self.stats.step_late(now - due)
+            for loop, n, store in (("inner", self.n_inner, self.delta_by_k), ("outer", self.n_outer, self.tdot_by_k)):
+                if k % n == 0:
+                    self.stats.deadline(loop, k in store)
+                    ready = [j for j in store if j <= k]
+                    if ready:
+                        value = store[max(ready)]
+                        if loop == "inner":
+                            self.delta = value
+                        else:
+                            self.thrust_rate = value
+                    for j in ready:
+                        del store[j]
+            if not self._check_and_maybe_finish(k):
+                return
+            self.stepper.advance(self.delta, self.thrust_rate)
+            self._publish_step()
+
+    def _check_and_maybe_finish(self, k: int) -> bool:
+        """Envelope check and the end of the run at step k; False when the run has ended."""
+        try:
+            check_envelope(self.stepper.x, self.delta, self.cfg, k * self.dt_s)
+        except F18SilError as exc:
+            self._finish("ABORTED", f"diverged: {exc}")
+            return False
+        if k >= self.n_steps:
+            self._finish("COMPLETED", f"{self.n_steps} steps")
+            return False
+        return True
 
     def _try_advance(self) -> None:
         while self.started and self.end_state is None:
@@ -190,13 +254,7 @@ class PlantNode(F18Node):
             if k % self.n_outer == 0:
                 self.thrust_rate = self.tdot_by_k.pop(k)
             self._t_last_progress = time.monotonic()
-            try:
-                check_envelope(self.stepper.x, self.delta, self.cfg, k * self.dt_s)
-            except F18SilError as exc:
-                self._finish("ABORTED", f"diverged: {exc}")
-                return
-            if k >= self.n_steps:
-                self._finish("COMPLETED", f"{self.n_steps} steps")
+            if not self._check_and_maybe_finish(k):
                 return
             self.stepper.advance(self.delta, self.thrust_rate)
             self._publish_step()
@@ -208,6 +266,10 @@ class PlantNode(F18Node):
         acc = self.stepper.measured_accel(self.delta)
         acc_v = [math.nan] * 3 if acc is None else list(acc)
         self.pub_state.publish(itf.labelled_array("state", [k * self.dt_s, k, *x, *acc_v]))
+        now = time.monotonic()
+        for loop, n in (("inner", self.n_inner), ("outer", self.n_outer)):
+            if k % n == 0:
+                self.stats.sent(loop, k, now)
         if k % self.n_inner == 0:
             th, ph = euler_angles(x[4], x[5], x[6], x[7], x[8])
             psi = body_yaw(x[4], x[5], x[6], x[7], x[8])
@@ -217,14 +279,72 @@ class PlantNode(F18Node):
 
     def _status(self, state: str, reason: str) -> None:
         s = itf.TOPICS["run_status"][0]()
-        s.data = json.dumps({"state": state, "reason": reason, "k": self.stepper.k,
-                             "t_s": self.stepper.k * self.dt_s, "run": self.scenario.name})
+        body = {"state": state, "reason": reason, "k": self.stepper.k, "t_s": self.stepper.k * self.dt_s,
+                "run": self.scenario.name, "mode": "real_time" if self.rt_factor else "lockstep"}
+        if state in ("COMPLETED", "ABORTED"):
+            body["loop_stats"] = self.stats.summary(time.monotonic() - self._t0_wall if self.started else 0.0,
+                                                    self.stepper.k * self.dt_s, self.rt_factor)
+        s.data = json.dumps(body)
         self.pub_status.publish(s)
 
     def _finish(self, state: str, reason: str) -> None:
         self.end_state, self.end_reason = state, reason
         self._status(state, reason)
         (self.get_logger().info if state == "COMPLETED" else self.get_logger().error)(f"{state}: {reason}")
+
+
+class LoopStats:
+    """Wall-clock timing of the command loops, seen from the plant (steady clock): latency from state(k) to the
+    command stamped k, arrival period and jitter, missed deadlines (real time), lateness of the plant's own steps."""
+
+    def __init__(self, inner_period_s: float, outer_period_s: float) -> None:
+        self.nominal = {"inner": inner_period_s, "outer": outer_period_s}
+        self._sent: dict[str, dict[int, float]] = {"inner": {}, "outer": {}}
+        self.latency: dict[str, list[float]] = {"inner": [], "outer": []}
+        self.arrivals: dict[str, list[float]] = {"inner": [], "outer": []}
+        self.missed = {"inner": 0, "outer": 0}
+        self.deadlines = {"inner": 0, "outer": 0}
+        self.lateness: list[float] = []
+
+    def sent(self, loop: str, k: int, t: float) -> None:
+        self._sent[loop][k] = t
+
+    def arrived(self, loop: str, k: int, t: float) -> None:
+        t0 = self._sent[loop].pop(k, None)
+        if t0 is not None:
+            self.latency[loop].append(t - t0)
+        self.arrivals[loop].append(t)
+
+    def deadline(self, loop: str, met: bool) -> None:
+        self.deadlines[loop] += 1
+        self.missed[loop] += 0 if met else 1
+
+    def step_late(self, s: float) -> None:
+        self.lateness.append(s)
+
+    def summary(self, wall_s: float, sim_s: float, rt_factor: float) -> dict[str, Any]:
+        def pct(v: list[float]) -> dict[str, float]:
+            if not v:
+                return {}
+            a = np.asarray(v) * 1e3
+            return {"p50_ms": float(np.percentile(a, 50)), "p99_ms": float(np.percentile(a, 99)),
+                    "max_ms": float(a.max()), "n": int(a.size)}
+
+        out: dict[str, Any] = {"wall_s": wall_s, "sim_s": sim_s,
+                               "real_time_factor_achieved": sim_s / wall_s if wall_s > 0 else 0.0,
+                               "real_time_factor_requested": rt_factor}
+        for loop in ("inner", "outer"):
+            per = np.diff(self.arrivals[loop]) if len(self.arrivals[loop]) > 1 else np.array([])
+            d = {"latency": pct(self.latency[loop]), "period": pct(list(per)),
+                 "nominal_period_ms": self.nominal[loop] / (rt_factor or 1.0) * 1e3}
+            if per.size and rt_factor:
+                d["jitter_p99_ms"] = float(np.percentile(np.abs(per - self.nominal[loop] / rt_factor), 99) * 1e3)
+            if rt_factor:
+                d["deadlines"], d["missed_deadlines"] = self.deadlines[loop], self.missed[loop]
+            out[loop] = d
+        if rt_factor:
+            out["plant_step_lateness"] = pct(self.lateness)
+        return out
 
 
 class ReferenceNode(F18Node):
@@ -287,6 +407,7 @@ class OuterNode(F18Node):
             self._run()
 
     def _run(self) -> None:
+        _skip_to_newest(self, self.states, extra=self.refs)
         k = self.next_k
         while k in self.states and k in self.refs:
             d = self.states.pop(k)
@@ -334,6 +455,7 @@ class InnerNode(F18Node):
             self._run()
 
     def _run(self) -> None:
+        _skip_to_newest(self, self.states, extra=self.omegas)
         k = self.next_k
         while k in self.states and (k % self.n_outer != 0 or k in self.omegas):
             x = self.states.pop(k)
@@ -344,6 +466,18 @@ class InnerNode(F18Node):
             self.pub_surface.publish(itf.surface_msg(k * self.dt_ns, out.delta_rad))
             k += self.n_inner
             self.next_k = k
+
+
+def _skip_to_newest(node: Any, states: dict[int, Any], extra: dict[int, Any]) -> None:
+    """A controller behind the plant (real time only: in lockstep at most one state is pending) drops the stale
+    samples and computes on the newest one, as a real loop that overran would; the plant holds its last command."""
+    if len(states) > 1:
+        newest = max(states)
+        for k in [k for k in states if k < newest]:
+            del states[k]
+        for k in [k for k in extra if k < newest]:
+            del extra[k]
+        node.next_k = newest
 
 
 NODE_CLASSES = {"plant": PlantNode, "reference": ReferenceNode, "outer": OuterNode, "inner": InnerNode}

@@ -139,6 +139,7 @@ class RecorderNode(Node):
         st = self._status_json(raw)
         if st.get("state") in ("COMPLETED", "ABORTED"):
             self.end_state, self.end_reason = st["state"], st.get("reason", "")
+            self.loop_stats = st.get("loop_stats", {})
             self.end_wall = time.monotonic()
 
     def complete(self) -> bool:
@@ -162,6 +163,7 @@ class RecorderNode(Node):
             state, why = "ABORTED", f"messages missing at close: {missing}"
         end = {"end_state": state, "reason": why, "counts": json.dumps(self.counts)}
         self.writer.add_metadata("f18_sil.end", end)
+        self.writer.add_metadata("f18_sil.loop_stats", {"json": json.dumps(getattr(self, "loop_stats", {}))})
         self.writer.finish()
         self._file.close()
         topics = [{"name": t, "type": self.topic_types[t], "qos": self.qos_text[t], "count": c}

@@ -37,13 +37,15 @@ def expected_counts(duration_s: float, plant_hz: float, inner_hz: float, outer_h
             f"{ns}/thrust_rate_cmd": n // n_out + 1, f"{ns}/run_status": 2, f"{ns}/ready": 3}
 
 
-def _spin_until(executor: Any, done: Any, poll_s: float = 0.05) -> None:
+def _spin_until(executor: Any, done: Any, poll_s: float = 0.05, plant: Any = None) -> None:
     """Spin until ``done()`` is true or the context shuts down (SIGINT). A plain spin_once loop: with rclpy 7.1.6's
     EventsExecutor, ``spin()`` and ``spin_until_future_complete()`` dispatched nothing in a stand-alone node
     process here (measured; the same calls worked in one process with an explicit context)."""
     ctx = executor.context
     while not done() and ctx.ok():
-        executor.spin_once(timeout_sec=poll_s)
+        executor.spin_once(timeout_sec=poll_s if plant is None else min(poll_s, plant.next_due_s()))
+        if plant is not None:
+            plant.rt_poll()  # real time: the steps that are due (nothing in lockstep)
 
 
 def node_main(role: str, argv: list[str] | None = None) -> int:
@@ -56,7 +58,7 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
         executor = EventsExecutor()
         executor.add_node(node)
         if isinstance(node, PlantNode):
-            _spin_until(executor, lambda: node.end_state is not None)
+            _spin_until(executor, lambda: node.end_state is not None, plant=node)
             for pub in (node.pub_state, node.pub_status, node.pub_clock):
                 pub.wait_for_all_acked(rclpy.duration.Duration(seconds=5.0))
             rc = EXIT_OK if node.end_state == "COMPLETED" else EXIT_ABORTED
@@ -129,7 +131,8 @@ def recorder_main(argv: list[str] | None = None) -> int:
 
 def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "/f18",
                  wait_for_recorder: bool = True, record: bool = True, extra_args: list[str] | None = None,
-                 context: Any = None, domain_id: int | None = None) -> tuple[str, str, dict[str, Any]]:
+                 context: Any = None, domain_id: int | None = None,
+                 real_time_factor: float = 0.0) -> tuple[str, str, dict[str, Any]]:
     """Every node in one process, one EventsExecutor. Returns (end_state, reason, the nodes by role)."""
     from f18_sil.ros.recorder import RecorderNode
 
@@ -148,7 +151,8 @@ def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "
             nodes[role] = NODE_CLASSES[role](context=context, cli_args=args[1:], parameter_overrides=[
                 Parameter("use_sim_time", Parameter.Type.BOOL, True)])
         nodes["plant"] = PlantNode(context=context, cli_args=args[1:], parameter_overrides=[
-            Parameter("wait_for_recorder", Parameter.Type.BOOL, bool(record and wait_for_recorder))])
+            Parameter("wait_for_recorder", Parameter.Type.BOOL, bool(record and wait_for_recorder)),
+            Parameter("real_time_factor", Parameter.Type.DOUBLE, float(real_time_factor))])
         if record:
             nodes["recorder"] = RecorderNode(Path(manifest["bag_dir"]), manifest["run_id"], manifest,
                                              int(manifest["dt_ns"]), manifest["expected_counts"], namespace=namespace,
@@ -159,7 +163,7 @@ def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "
             executor.add_node(n)
         plant = nodes["plant"]
         rec = nodes.get("recorder")
-        _spin_until(executor, lambda: plant.end_state is not None and (rec is None or rec.complete()))
+        _spin_until(executor, lambda: plant.end_state is not None and (rec is None or rec.complete()), plant=plant)
         return plant.end_state or "ABORTED", plant.end_reason, nodes
     finally:
         if "recorder" in nodes:

@@ -177,3 +177,21 @@ def test_node_refuses_a_bad_ros_parameter_override():
                            capture_output=True, text=True, timeout=60, env=env)
     assert r.returncode == 2, r.stderr
     assert "inner.mu1" in r.stderr
+
+
+def test_real_time_run_completes_and_reports_loop_timing(tmp_path):
+    """Real time (composed, x1): the run completes with held commands and the bag carries the loop statistics. How
+    well 500 Hz holds is a benchmark figure (scripts/bench.py), not asserted here."""
+    scen = sc.load("paper-fc1-turn", ["duration_s=1"] + SETTING)
+    setup = prepare_run(scen, tmp_path, run_id="rt")
+    with domain_lease() as domain:
+        state, reason, _ = run_composed(setup.manifest, setup.params_file, domain_id=domain, real_time_factor=1.0)
+    assert state == "COMPLETED", reason
+    c = read_bag(setup.bag_dir)
+    st = c.loop_stats
+    assert st["real_time_factor_requested"] == 1.0 and st["wall_s"] >= 0.95  # paced: 1 s took at least ~1 s
+    for loop, n in (("inner", 501), ("outer", 51)):
+        assert st[loop]["deadlines"] == n and 0 <= st[loop]["missed_deadlines"] <= n
+        assert st[loop]["latency"]["n"] > 0 and st[loop]["nominal_period_ms"] == pytest.approx(2.0 if loop == "inner"
+                                                                                              else 20.0)
+    assert c.counts["/f18/state"] == 1001 and c.end_state == "COMPLETED"
