@@ -195,3 +195,23 @@ def test_real_time_run_completes_and_reports_loop_timing(tmp_path):
         assert st[loop]["latency"]["n"] > 0 and st[loop]["nominal_period_ms"] == pytest.approx(2.0 if loop == "inner"
                                                                                               else 20.0)
     assert c.counts["/f18/state"] == 1001 and c.end_state == "COMPLETED"
+
+
+def test_bag_opens_with_the_independent_rosbags_library(composed):
+    """rosbags (not our code, not rosbag2's) reads metadata.yaml and the MCAP and decodes every message with its own
+    Jazzy type store: what `ros2 bag info` and Foxglove need is there."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(composed["setup"].bag_dir) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        assert counts["/f18/state"] == 12001 and counts["/f18/surface_cmd"] == 6001
+        n, last_state = 0, None
+        for conn, _, raw in reader.messages():
+            msg = store.deserialize_cdr(raw, conn.msgtype)
+            n += 1
+            if conn.topic == "/f18/state":
+                last_state = msg
+        assert n == reader.message_count
+    np.testing.assert_array_equal(last_state.data[2:15], composed["core"].x[-1])
