@@ -129,20 +129,23 @@ def _cmd_launch(args: argparse.Namespace) -> int:
     return cmd_launch(args)
 
 
-def _read(bag: str):  # type: ignore[no-untyped-def]
-    from f18_sil.bag import read_bag
+def _read(bag: str, command: str):  # type: ignore[no-untyped-def]
+    """The bag's contents, or None after one clear message (an unreadable bag is bad input: exit 2)."""
+    from f18_sil.bag import BagError, read_bag
 
-    return read_bag(bag)
+    try:
+        return read_bag(bag)
+    except BagError as exc:
+        print(f"f18-sil {command}: {exc}", file=sys.stderr)
+        return None
 
 
 def cmd_metrics(args: argparse.Namespace) -> int:
-    from f18_sil.bag import BagError, bag_metrics
+    from f18_sil.bag import bag_metrics
     from f18_sil.core.metrics import PAPER_RESULTS, metrics_table
 
-    try:
-        contents = _read(args.bag)
-    except BagError as exc:
-        print(f"f18-sil metrics: {exc}", file=sys.stderr)
+    contents = _read(args.bag, "metrics")
+    if contents is None:
         return EXIT_BAD_INPUT
     m = bag_metrics(contents)
     m["end_state"], m["end_reason"] = contents.end_state, contents.reason
@@ -179,13 +182,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from f18_sil.bag import BagError
     from f18_sil.plots import plot_run
 
-    try:
-        contents = _read(args.bag)
-    except BagError as exc:
-        print(f"f18-sil plot: {exc}", file=sys.stderr)
+    contents = _read(args.bag, "plot")
+    if contents is None:
         return EXIT_BAD_INPUT
     for p in plot_run(contents.series, args.out, Path(contents.path).stem):
         print(p)
