@@ -114,6 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("bag")
     rp.add_argument("--rate", type=float, default=1.0, help="playback rate (0: as fast as possible)")
     rp.add_argument("--topics", nargs="+", default=None, help="only these topics")
+    rp.add_argument("--wait-subscribers", type=float, default=0.0, metavar="SECONDS",
+                    help="first wait until every topic has a subscriber (at most SECONDS)")
     rp.set_defaults(func=cmd_replay)
 
     pl = sub.add_parser("plot", help="the figures of a recorded run")
@@ -172,7 +174,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from f18_sil.ros.replay import replay
 
     try:
-        counts = replay(args.bag, args.rate, args.topics)
+        counts = replay(args.bag, args.rate, args.topics, wait_subscribers_s=args.wait_subscribers)
     except BagError as exc:
         print(f"f18-sil replay: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

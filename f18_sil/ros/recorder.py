@@ -60,6 +60,7 @@ class RecorderNode(Node):
         self.end_state: str | None = None
         self.end_reason = ""
         self.end_wall: float | None = None
+        self.last_arrival = time.monotonic()
         self.closed = False
         self._subs: list[Any] = []
         self.ready_pub = self.create_publisher(itf.TOPICS["ready"][0], "ready", itf.STATUS_QOS)
@@ -134,6 +135,7 @@ class RecorderNode(Node):
         self.writer.add_message(self.channels[topic], log_time=t, data=raw, publish_time=t,
                                 sequence=self.counts[topic])
         self.counts[topic] += 1
+        self.last_arrival = time.monotonic()
 
     def _on_status(self, raw: bytes) -> None:
         st = self._status_json(raw)
@@ -142,14 +144,17 @@ class RecorderNode(Node):
             self.loop_stats = st.get("loop_stats", {})
             self.end_wall = time.monotonic()
 
+    QUIET_S = 5.0  # after the end state, close once nothing more has arrived for this long
+
     def complete(self) -> bool:
-        """True once the run has ended and every expected message is in (or a grace period has passed)."""
+        """True once the run has ended and every expected message is in, or nothing has arrived for QUIET_S (the
+        rest is not coming: close() then marks the bag as missing messages)."""
         if self.end_state is None:
             return False
-        if self.end_state == "COMPLETED":
-            have_all = all(self.counts.get(t, 0) >= n for t, n in self.expected.items())
-            return have_all or time.monotonic() - (self.end_wall or 0.0) > 10.0
-        return time.monotonic() - (self.end_wall or 0.0) > 1.0
+        if all(self.counts.get(t, 0) >= n for t, n in self.expected.items()):
+            return True
+        quiet = time.monotonic() - max(self.last_arrival, self.end_wall or 0.0)
+        return quiet > (self.QUIET_S if self.end_state == "COMPLETED" else 1.0)
 
     def close(self, end_state: str | None = None, reason: str = "") -> None:
         """Finish the MCAP (summary, CRCs) and write metadata.yaml. Idempotent; called from ``finally``."""

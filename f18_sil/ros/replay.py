@@ -38,8 +38,9 @@ def iter_raw(bag: str | Path, topics: list[str] | None = None):  # type: ignore[
 
 
 def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, context: Any = None,
-           domain_id: int | None = None, settle_s: float = 1.0) -> dict[str, int]:
-    """Publish the bag; returns messages published per topic."""
+           domain_id: int | None = None, settle_s: float = 1.0, wait_subscribers_s: float = 0.0) -> dict[str, int]:
+    """Publish the bag; returns messages published per topic. ``wait_subscribers_s`` > 0: first wait (up to that long)
+    until every topic has a matched subscriber, so that a recorder on VOLATILE topics misses nothing."""
     import rclpy
     from rclpy.experimental import EventsExecutor
     from rosgraph_msgs.msg import Clock
@@ -73,6 +74,13 @@ def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, 
         t_end = time.monotonic() + settle_s
         while time.monotonic() < t_end:
             executor.spin_once(timeout_sec=0.02)
+        if wait_subscribers_s > 0:
+            t_end = time.monotonic() + wait_subscribers_s
+            while any(p.get_subscription_count() == 0 for p in pubs.values()):
+                if time.monotonic() > t_end:
+                    lonely = sorted(t for t, p in pubs.items() if p.get_subscription_count() == 0)
+                    raise BagError(f"no subscriber matched {lonely} within --wait-subscribers {wait_subscribers_s} s")
+                executor.spin_once(timeout_sec=0.02)
         t0_bag = messages[0][2]
         t0_wall = time.monotonic()
         for topic, _, log_ns, raw in messages:

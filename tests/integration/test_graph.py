@@ -103,7 +103,8 @@ def test_replayed_and_rerecorded_bag_holds_the_same_messages(composed, tmp_path)
         ex = EventsExecutor(context=ctx)
         ex.add_node(rec)
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-        proc = subprocess.Popen([sys.executable, "-m", "f18_sil.cli", "replay", str(src), "--rate", "0"], env=env)
+        proc = subprocess.Popen([sys.executable, "-m", "f18_sil.cli", "replay", str(src), "--rate", "0",
+                                 "--wait-subscribers", "60"], env=env)
         t_end = time.monotonic() + 120
         while not rec.complete() and time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.05)
