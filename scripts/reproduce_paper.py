@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import platform
 import sys
 import time
@@ -156,7 +155,8 @@ def write_markdown(results: list[dict], path: Path, elapsed: float, quick: bool)
                 L.append(f"{label}: " + " ".join(f"[{Path(f).name}](figures/{Path(f).name})" for f in r["figures"]))
         L += ["", f"### Uncertainty sweep, {case} (multirate)", "",
               "| factor | rate transition | diverged | max error x, y, z [ft] | final error x, y, z [ft] | "
-              "peak deflection a, r, e [deg] | chatter a, r, e [deg/s] | accepted |", "|---|---|---|---|---|---|---|---|"]
+              "peak deflection a, r, e [deg] | chatter a, r, e [deg/s] | accepted |",
+              "|---|---|---|---|---|---|---|---|"]
         for f in FACTORS:
             for tr, ov in (("FOH", [f"uncertainty.factor={f}"]),
                        ("Eq. 43 filter", [f"uncertainty.factor={f}", "inner.omega_v_dot_source=filter"])):

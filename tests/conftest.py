@@ -1,3 +1,5 @@
+import os
+
 import pytest
 
 from f18_sim.core.params import load_params
@@ -11,8 +13,6 @@ def params(request):
 @pytest.fixture(scope="session")
 def fc1():
     return load_params(condition="FC1")
-
-import os
 
 # Every test run is isolated: localhost-only discovery, no deprecated override; each graph test leases its own domain.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"

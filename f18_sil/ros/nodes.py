@@ -22,7 +22,6 @@ from typing import Any
 import numpy as np
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.clock import Clock as RclClock, ClockType
 
 from f18_inner_ctrl.core.inner import InnerController
@@ -481,8 +480,3 @@ def _skip_to_newest(node: Any, states: dict[int, Any], extra: dict[int, Any]) ->
 
 
 NODE_CLASSES = {"plant": PlantNode, "reference": ReferenceNode, "outer": OuterNode, "inner": InnerNode}
-
-
-def sim_time_overrides(role: str) -> list[Parameter]:
-    """Every node but the plant runs on sim time."""
-    return [] if role == "plant" else [Parameter("use_sim_time", Parameter.Type.BOOL, True)]

@@ -34,14 +34,15 @@ def dcm_from_quat(q):
 
 def quat_from_dcm(C):
     q0 = 0.5 * math.sqrt(1 + C[0, 0] + C[1, 1] + C[2, 2])
-    return np.array([q0, (C[1, 2] - C[2, 1]) / (4 * q0), (C[2, 0] - C[0, 2]) / (4 * q0), (C[0, 1] - C[1, 0]) / (4 * q0)])
+    return np.array([q0, (C[1, 2] - C[2, 1]) / (4 * q0), (C[2, 0] - C[0, 2]) / (4 * q0),
+                     (C[0, 1] - C[1, 0]) / (4 * q0)])
 
 
 def body_rhs(plant, delta, tdot):
     P = plant.params
 
     def f(t, s):
-        pos, (u, v, w), quat, (p, q, r), T = s[0:3], s[3:6], s[6:10], s[10:13], s[13]
+        (u, v, w), quat, (p, q, r), T = s[3:6], s[6:10], s[10:13], s[13]  # s[0:3]: NED position
         V = math.sqrt(u * u + v * v + w * w)
         alpha, beta = math.atan2(w, u), math.asin(v / V)
         L, D, Q = plant.forces_lbf(V, alpha, beta, *delta)

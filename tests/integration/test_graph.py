@@ -5,9 +5,7 @@ import json
 import os
 import subprocess
 import sys
-import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -56,7 +54,8 @@ def test_bag_topics_counts_and_stamps(composed):
     assert c.counts["/f18/surface_cmd"] == n // 2 + 1  # 500 Hz
     assert c.counts["/f18/odom"] == n // 2 + 1
     assert c.counts["/f18/omega_v_cmd"] == n // 20 + 1 and c.counts["/f18/thrust_rate_cmd"] == n // 20 + 1  # 50 Hz
-    assert c.topics["/f18/odom"] == "nav_msgs/msg/Odometry" and c.topics["/f18/surface_cmd"] == "sensor_msgs/msg/JointState"
+    assert c.topics["/f18/odom"] == "nav_msgs/msg/Odometry"
+    assert c.topics["/f18/surface_cmd"] == "sensor_msgs/msg/JointState"
     np.testing.assert_array_equal(c.series["t_s"], np.arange(n + 1) * 1e-3)
     from mcap.reader import make_reader
 
