@@ -50,10 +50,19 @@ def run_one(job: tuple[str, list[str], str, bool]) -> dict:
     if keep_series:
         from f18_sil.plots import plot_run
 
-        tag = f"{case}_{mode}_{'_'.join(o.replace('=', '-').split('.')[-1] for o in overrides) or 'paper'}"
+        tag = f"{case}_{mode}_{setting_tag(overrides)}"
         out["figures"] = [str(p.relative_to(ROOT)) for p in plot_run(res.as_arrays(), ROOT / "docs" / "figures",
                                                                      tag, max_points=4000)]
     return out
+
+
+def setting_tag(overrides: list[str]) -> str:
+    """A short file-name tag for a run's setting."""
+    ov = [o for o in overrides if not o.startswith(("duration_s", "rates.continuous_hz=2000"))]
+    for label, s in (("literal", LITERAL), ("e13eps", E13), ("project", [])):
+        if ov == s:
+            return label
+    return "_".join(f"{o.split('=')[0].split('.')[-1]}-{o.split('=', 1)[1]}" for o in ov)
 
 
 def accepted(r: dict) -> tuple[bool, str]:
