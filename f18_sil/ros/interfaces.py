@@ -12,6 +12,7 @@ element 1 the step index ``k``.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
 
 from geometry_msgs.msg import Vector3Stamped
@@ -64,6 +65,41 @@ LABELS = {
                   "chi_r_rad", "gamma_r_rad"),
     "thrust_rate_cmd": ("t_s", "k", "T_dot_lbf_s", "s1_x", "s1_y", "s1_z", "s1_beta"),
 }
+
+
+class BlockingPublisher:
+    """A publisher on a KEEP_ALL topic that waits for room instead of failing.
+
+    With KEEP_ALL, Fast DDS does not block forever when a reader lags: ``publish`` raises ``RCLError`` ("cannot
+    publish data") once the writer's blocking time has passed (measured here: a replay at full speed into a
+    recorder). The history is freed by DDS's own threads as acknowledgements arrive, so retrying after a short sleep
+    is safe even inside a callback. Past ``timeout_s`` the error is raised: a reader that stopped taking messages
+    is a fault, not a reason to hang."""
+
+    def __init__(self, publisher, timeout_s: float = 30.0) -> None:  # type: ignore[no-untyped-def]
+        self.pub = publisher
+        self.timeout_s = timeout_s
+
+    def publish(self, msg) -> None:  # type: ignore[no-untyped-def]
+        from rclpy._rclpy_pybind11 import RCLError
+
+        deadline = None
+        while True:
+            try:
+                self.pub.publish(msg)
+                return
+            except RCLError:
+                now = time.monotonic()
+                deadline = deadline or now + self.timeout_s
+                if now > deadline:
+                    raise
+                time.sleep(0.0005)
+
+    def get_subscription_count(self) -> int:
+        return self.pub.get_subscription_count()
+
+    def wait_for_all_acked(self, timeout):  # type: ignore[no-untyped-def]
+        return self.pub.wait_for_all_acked(timeout)
 
 
 def stamp_ns(k: int, dt_ns: int) -> int:

@@ -70,7 +70,8 @@ class F18Node(Node):
 
     def _pub(self, topic: str):  # type: ignore[no-untyped-def]
         typ, qos, _, _, _ = itf.TOPICS[topic]
-        return self.create_publisher(typ, topic, qos)
+        pub = self.create_publisher(typ, topic, qos)
+        return itf.BlockingPublisher(pub) if qos is itf.LOCKSTEP_QOS else pub
 
     def _sub(self, topic: str, cb, raw: bool = False):  # type: ignore[no-untyped-def]
         typ, qos, _, _, _ = itf.TOPICS[topic]

@@ -45,7 +45,7 @@ def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, 
     from rclpy.experimental import EventsExecutor
     from rosgraph_msgs.msg import Clock
 
-    from f18_sil.ros.interfaces import LOCKSTEP_QOS, STATUS_QOS
+    from f18_sil.ros.interfaces import LOCKSTEP_QOS, STATUS_QOS, BlockingPublisher
 
     if rate < 0:
         raise BagError(f"--rate = {rate} is out of range; allowed: >= 0 (0: as fast as possible)")
@@ -66,10 +66,11 @@ def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, 
         for t, tname, _, _ in messages:
             if t not in pubs:
                 qos = STATUS_QOS if t.endswith(("/run_status", "/ready")) else LOCKSTEP_QOS
-                pubs[t] = node.create_publisher(_msg_class(tname), t, qos)
+                pub = node.create_publisher(_msg_class(tname), t, qos)
+                pubs[t] = BlockingPublisher(pub) if qos is LOCKSTEP_QOS else pub
                 counts[t] = 0
         if not have_clock:
-            pubs["/clock"] = node.create_publisher(Clock, "/clock", LOCKSTEP_QOS)
+            pubs["/clock"] = BlockingPublisher(node.create_publisher(Clock, "/clock", LOCKSTEP_QOS))
         # let subscribers match before the first message (VOLATILE topics)
         t_end = time.monotonic() + settle_s
         while time.monotonic() < t_end:
