@@ -23,6 +23,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         return EXIT_ABORTED
     print(f"{state}: {reason}")
+    from f18_sil.ros.run import _report_rss
+
+    _report_rss("composed")
     return EXIT_OK if state == "COMPLETED" else EXIT_ABORTED
 
 

@@ -75,7 +75,15 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        _report_rss(role)
     return rc
+
+
+def _report_rss(role: str) -> None:
+    """One line for scripts/bench.py: this process's peak resident set size."""
+    import resource
+
+    print(f"f18_{role}: peak_rss_kb={resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}", flush=True)
 
 
 def plant_main() -> int:
@@ -125,6 +133,7 @@ def recorder_main(argv: list[str] | None = None) -> int:
             rc = rc or (EXIT_OK if node.final_state == "COMPLETED" else EXIT_ABORTED)
             node.destroy_node()
         rclpy.try_shutdown()
+        _report_rss("recorder")
     return rc
 
 

@@ -1,0 +1,215 @@
+#!/usr/bin/env python3
+"""Benchmark: every stage against its bound, measured in the same run (issue 4). Prints one table, writes JSON.
+
+Rows: the core (one paper case, multirate and continuous: wall, real-time factor, us per plant derivative); the
+bound for the graph (a bare rclpy publish/subscribe round trip within one process and between two, EventsExecutor
+and SingleThreadedExecutor); the graph in lockstep (multi-process and composed, with the ratio of its wall time per
+inner step to the round trips the protocol needs times the bound); real time (loop periods, jitter, missed
+deadlines, latency); the recorder (messages per second, messages lost, bag size per simulated minute with and
+without zstd); memory (peak RSS per node process and of the composed process).
+
+Usage: python scripts/bench.py [--quick] [--out docs/bench.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import resource
+import subprocess
+import sys
+import time
+import timeit
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+CASE = "paper-fc1-turn"
+
+
+def core_rows(duration_s: float) -> list[dict]:
+    from f18_sil.core import scenario as sc
+    from f18_sil.core.closed_loop import simulate
+    from f18_sim.core.eom import Plant
+
+    rows = []
+    scen = sc.load(CASE, [f"duration_s={duration_s}"])
+    plant = Plant(scen.config.truth)
+    x = plant.trim_state()
+    n = 20000
+    us = timeit.timeit(lambda: plant.derivative_list(x, 0.01, 0.0, -0.01, 0.0), number=n) / n * 1e6
+    for mode in ("multirate", "continuous"):
+        t0 = time.perf_counter()
+        res = simulate(scen.config, mode)
+        wall = time.perf_counter() - t0
+        rows.append({"stage": f"core {mode}", "sim_s": res.t_final_s, "wall_s": wall,
+                     "real_time_factor": res.t_final_s / wall, "us_per_plant_derivative": us,
+                     "target": ">= 200x real time (multirate)" if mode == "multirate" else ""})
+    return rows
+
+
+PINGPONG = r'''
+import sys, time, rclpy
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+from rclpy.qos import QoSProfile, HistoryPolicy, ReliabilityPolicy, DurabilityPolicy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+role, executor_name, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
+qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                 durability=DurabilityPolicy.VOLATILE)
+rclpy.init()
+ex = EventsExecutor() if executor_name == "events" else SingleThreadedExecutor()
+msg = Float64MultiArray(); msg.data = [0.0] * 18
+def make(name, sub_topic, pub_topic, on):
+    node = Node(name); pub = node.create_publisher(Float64MultiArray, pub_topic, qos)
+    node.create_subscription(Float64MultiArray, sub_topic, lambda m: on(pub, m), qos); ex.add_node(node); return pub
+got = [0]
+def echo(pub, m): pub.publish(m)
+def back(pub, m): got[0] += 1
+if role in ("echo", "both"):
+    make("echo", "ping", "pong", echo)
+if role in ("ping", "both"):
+    ping = make("ping", "pong", "ping", back)
+    t_end = time.monotonic() + 20
+    while (ping.get_subscription_count() < 1) and time.monotonic() < t_end:
+        ex.spin_once(timeout_sec=0.05)
+    for _ in range(20): ex.spin_once(timeout_sec=0.01)
+    t0 = time.perf_counter()
+    for i in range(n):
+        want = got[0] + 1
+        ping.publish(msg)
+        while got[0] < want:
+            ex.spin_once(timeout_sec=1.0)
+    print("RTT_US", (time.perf_counter() - t0) / n * 1e6, flush=True)
+else:
+    t_end = time.monotonic() + 60
+    while time.monotonic() < t_end:
+        ex.spin_once(timeout_sec=0.05)
+'''
+
+
+def round_trip_rows(n: int, domain: int) -> list[dict]:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    rows = []
+    for executor in ("events", "single"):
+        for where in ("one process", "two processes"):
+            if where == "one process":
+                out = subprocess.run([sys.executable, "-c", PINGPONG, "both", executor, str(n)], env=env,
+                                     capture_output=True, text=True, timeout=120).stdout
+            else:
+                echo = subprocess.Popen([sys.executable, "-c", PINGPONG, "echo", executor, str(n)], env=env,
+                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                try:
+                    out = subprocess.run([sys.executable, "-c", PINGPONG, "ping", executor, str(n)], env=env,
+                                         capture_output=True, text=True, timeout=120).stdout
+                finally:
+                    echo.kill()
+            m = re.search(r"RTT_US ([0-9.]+)", out)
+            rows.append({"stage": f"bound: round trip, {where}, {executor}",
+                         "round_trip_us": float(m.group(1)) if m else float("nan"), "n": n})
+    return rows
+
+
+def _launch(extra: list[str], bag_dir: Path, duration_s: float) -> dict:
+    cmd = [sys.executable, "-m", "f18_sil.cli", "launch", CASE, "--set", f"duration_s={duration_s}",
+           "--bag-dir", str(bag_dir), "--no-plots"] + extra
+    t0 = time.perf_counter()
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
+    wall = time.perf_counter() - t0
+    from f18_sil.bag import read_bag
+
+    bag = sorted(bag_dir.iterdir())[-1]
+    c = read_bag(bag)
+    run_id = bag.name
+    rss = {}
+    for log in Path("/tmp").glob(f"f18-{run_id}-*/**/*.log"):
+        m = re.findall(r"peak_rss_kb=(\d+)", log.read_text(errors="replace"))
+        if m:
+            rss[log.stem] = int(m[-1]) / 1024
+    mcap = next(bag.glob("*.mcap"))
+    return {"rc": r.returncode, "launch_wall_s": wall, "stats": c.loop_stats, "counts": c.counts,
+            "bag_bytes": mcap.stat().st_size, "end": c.end_state, "rss_mb": rss,
+            "expected": json.loads(c.metadata.get("f18_sil.end", {}).get("counts", "{}"))}
+
+
+def graph_rows(duration_s: float, bound_us: dict, work: Path) -> list[dict]:
+    from f18_sil.ros.run import expected_counts
+
+    rows = []
+    exp = expected_counts(duration_s, 1000, 500, 50)
+    for label, extra, bound_key in (("graph lockstep, multi-process", [], "bound: round trip, two processes, events"),
+                                    ("graph lockstep, composed", ["--composed"],
+                                     "bound: round trip, one process, events"),
+                                    ("graph lockstep, multi-process, zstd", ["--compression", "zstd"],
+                                     "bound: round trip, two processes, events"),
+                                    ("graph real time x1, multi-process", ["--real-time", "1"], None)):
+        res = _launch(extra, work / re.sub(r"\W+", "_", label), duration_s)
+        st = res["stats"]
+        n_inner = int(duration_s * 500)
+        row = {"stage": label, "end": res["end"], "sim_s": st.get("sim_s"), "wall_s": st.get("wall_s"),
+               "real_time_factor": st.get("real_time_factor_achieved"),
+               "inner_latency_p50_ms": st.get("inner", {}).get("latency", {}).get("p50_ms"),
+               "inner_latency_p99_ms": st.get("inner", {}).get("latency", {}).get("p99_ms"),
+               "inner_period_p99_ms": st.get("inner", {}).get("period", {}).get("p99_ms"),
+               # lost: on the topics every mode publishes in full (the plant's and the reference's); in real time a
+               # controller that falls behind skips samples, so its commands are "produced", not "lost"
+               "messages_lost": sum(max(0, exp[t] - res["counts"].get(t, 0)) for t in exp
+                                    if t.endswith(("/clock", "/state", "/reference", "/odom"))),
+               "commands_produced_of_lockstep": f"{res['counts'].get('/f18/surface_cmd', 0)}/{exp['/f18/surface_cmd']}",
+               "recorder_msgs_per_s": sum(res["counts"].values()) / st["wall_s"] if st.get("wall_s") else None,
+               "bag_mb_per_sim_min": res["bag_bytes"] / 1e6 * 60.0 / duration_s,
+               "peak_rss_mb": res["rss_mb"]}
+        if bound_key and st.get("wall_s"):
+            # the protocol's critical path per inner step: one plant->inner->plant round trip, plus at every 10th
+            # step plant->outer->inner (one more round trip's worth of hops)
+            trips = n_inner * 1.1
+            row["ratio_to_bound"] = st["wall_s"] / (trips * bound_us[bound_key] * 1e-6)
+            row["target"] = ">= 5x real time, <= 1.5x bound" if "multi" in label else ">= 25x real time"
+        if "real time" in label:
+            inner = st.get("inner", {})
+            row.update({"missed_inner": inner.get("missed_deadlines"), "deadlines_inner": inner.get("deadlines"),
+                        "jitter_p99_ms": inner.get("jitter_p99_ms"),
+                        "target": "inner period p99 within 0.5 ms of 2 ms, no missed deadline"})
+        rows.append(row)
+    return rows
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="short runs (10 s core, 5 s graph)")
+    ap.add_argument("--out", default=str(ROOT / "docs" / "bench.json"))
+    args = ap.parse_args()
+    core_s, graph_s, n_rt = (10.0, 5.0, 500) if args.quick else (80.0, 80.0, 3000)
+    from f18_sil.ros.launch import domain_lease
+
+    rows = core_rows(core_s)
+    with domain_lease() as d:
+        rows += round_trip_rows(n_rt, d)
+    bounds = {r["stage"]: r["round_trip_us"] for r in rows if "round_trip_us" in r}
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="f18-bench-") as work:
+        rows += graph_rows(graph_s, bounds, Path(work))
+    rows.append({"stage": "batch uncertainty campaign", "note": "not built yet (issue 4: numba or batched core)"})
+    rows.append({"stage": "this process", "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024})
+    out = {"machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
+           "date": time.strftime("%Y-%m-%d %H:%M"), "quick": args.quick, "rows": rows}
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(out, indent=1))
+    for r in rows:
+        print(r["stage"])
+        for k, v in r.items():
+            if k != "stage":
+                print(f"    {k}: {v:.4g}" if isinstance(v, float) else f"    {k}: {v}")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
