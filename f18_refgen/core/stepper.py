@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from f18_refgen.core.reference import Reference, ReferenceGenerator
+from f18_sim.core.integrate import rk4_step
 
 FloatArray = NDArray[np.float64]
 
@@ -23,12 +24,7 @@ class ReferenceStepper:
     def advance(self) -> None:
         t, dt, f = self.k * self.dt_s, self.dt_s, self.gen.derivative_list
         seg = self.gen.profile.segment_index(t + 0.5 * dt)
-        r = self.r
-        k1 = np.array(f(t, r, seg))
-        k2 = np.array(f(t + 0.5 * dt, r + 0.5 * dt * k1, seg))
-        k3 = np.array(f(t + 0.5 * dt, r + 0.5 * dt * k2, seg))
-        k4 = np.array(f(t + dt, r + dt * k3, seg))
-        self.r = r + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        self.r = rk4_step(lambda tt, r: np.array(f(tt, r, seg)), t, self.r, dt)
         self.k += 1
 
     def at(self, k: int) -> Reference:

@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from f18_sim.core.eom import ICHI, IGAMMA, IV, Plant, PlantOptions, velocity_jacobian_times
+from f18_sim.core.integrate import rk4_step
 
 FloatArray = NDArray[np.float64]
 ACCEL_SOURCES = ("design", "measured", "measured_no_surface")
@@ -27,12 +28,8 @@ class PlantStepper:
         """x(k+1) from x(k) with the inputs held over [k dt, (k+1) dt]."""
         f = self.plant.derivative_list
         da, dr, de = float(delta_rad[0]), float(delta_rad[1]), float(delta_rad[2])
-        x, dt, td = self.x, self.dt_s, thrust_rate_lbf_s
-        k1 = np.array(f(x, da, dr, de, td))
-        k2 = np.array(f(x + 0.5 * dt * k1, da, dr, de, td))
-        k3 = np.array(f(x + 0.5 * dt * k2, da, dr, de, td))
-        k4 = np.array(f(x + dt * k3, da, dr, de, td))
-        self.x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        td = thrust_rate_lbf_s
+        self.x = rk4_step(lambda _t, s: np.array(f(s, da, dr, de, td)), self.k * self.dt_s, self.x, self.dt_s)
         self.k += 1
         return self.x
 

@@ -75,6 +75,6 @@ def test_input_matrix_columns_are_the_input_sensitivities(fc1):
 
 
 def test_generated_file_is_current():
-    pytest.importorskip("sympy")
+    # sympy is pinned in the test extras: without it this test must fail, not skip
     rc = subprocess.run([sys.executable, str(ROOT / "scripts" / "generate_design_model.py"), "--check"]).returncode
     assert rc == 0, "f18_outer_ctrl/core/_design_model_generated.py is stale: run scripts/generate_design_model.py"
