@@ -23,6 +23,9 @@ def main() -> int:
          f"Measured by `scripts/bench.py`{' --quick' if b['quick'] else ''} on {b['date']} ({b['machine']}); every "
          "row of one table comes from the same run, so that the ratios hold on any machine. Targets are issue 4's.",
          ""]
+    intro = ROOT / "docs" / "PERFORMANCE_notes.md"
+    if intro.exists():
+        L += intro.read_text().splitlines() + [""]
     for r in b["rows"]:
         L.append(f"## {r['stage']}")
         L.append("")
