@@ -215,3 +215,49 @@ def test_bag_opens_with_the_independent_rosbags_library(composed):
                 last_state = msg
         assert n == reader.message_count
     np.testing.assert_array_equal(last_state.data[2:15], composed["core"].x[-1])
+
+
+def test_missing_command_mid_run_aborts_with_a_marked_bag(tmp_path):
+    """The inner node disappears after 100 steps: the plant's steady-clock watchdog ends the run ABORTED, naming the
+    step and the missing topic; the recorder closes the bag and marks it ABORTED."""
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+    from rclpy.parameter import Parameter
+
+    from f18_sil.ros.nodes import NODE_CLASSES, PlantNode
+    from f18_sil.ros.recorder import RecorderNode
+
+    scen = sc.load("paper-fc1-turn", ["duration_s=5"] + SETTING)
+    setup = prepare_run(scen, tmp_path, run_id="fault")
+    args = ["--ros-args", "-r", "__ns:=/f18", "--params-file", str(setup.params_file)]
+    sim = [Parameter("use_sim_time", Parameter.Type.BOOL, True)]
+    with domain_lease() as domain:
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=domain)
+        nodes = {r: NODE_CLASSES[r](context=ctx, cli_args=args, parameter_overrides=sim)
+                 for r in ("reference", "outer", "inner")}
+        nodes["plant"] = PlantNode(context=ctx, cli_args=args, parameter_overrides=[
+            Parameter("lockstep_timeout_s", Parameter.Type.DOUBLE, 1.0)])
+        rec = RecorderNode(setup.bag_dir, "fault", setup.manifest, 1_000_000, setup.manifest["expected_counts"],
+                           context=ctx, parameter_overrides=sim)
+        ex = EventsExecutor(context=ctx)
+        for n in [*nodes.values(), rec]:
+            ex.add_node(n)
+        plant, removed, t_end = nodes["plant"], False, time.monotonic() + 120
+        while not (plant.end_state and rec.complete()) and time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+            if not removed and plant.stepper.k >= 100:
+                ex.remove_node(nodes["inner"])
+                removed = True
+        rec.close()
+        for n in [*nodes.values(), rec]:
+            n.destroy_node()
+        ex.shutdown()
+        rclpy.try_shutdown(context=ctx)
+    assert plant.end_state == "ABORTED"
+    assert "no surface_cmd within lockstep_timeout_s = 1.0 s" in plant.end_reason
+    assert 100 <= plant.stepper.k < 5000
+    meta = yaml.safe_load((setup.bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["custom_data"]["end_state"] == "ABORTED"
+    c = read_bag(setup.bag_dir)
+    assert c.end_state == "ABORTED" and bag_metrics(c)["diverged"] is True
