@@ -5,9 +5,11 @@ is read with the ``mcap`` and ``mcap-ros2-support`` packages alone.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import re
 import sys
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -45,11 +47,10 @@ def _deps(pkg: str, text: str) -> list[tuple[str, str]]:
         line = line.split("#", 1)[0].strip()
         if not line:
             continue
-        typ = line.split()[0]
-        if "=" in line.split()[1] if len(line.split()) > 1 else False:
-            continue  # a constant
-        base = re.sub(r"(\[.*\]|<=\d+)$", "", typ)
-        base = re.sub(r"<=\d+", "", base)
+        words = line.split()
+        if len(words) > 1 and "=" in words[1]:
+            continue  # a constant: NAME=value
+        base = re.sub(r"<=\d+|\[.*\]", "", words[0])  # string<=N, arrays T[], T[N], T[<=N]
         if base in BUILTIN:
             continue
         if base == "Header":
@@ -133,6 +134,16 @@ class BagContents:
     loop_stats: dict[str, Any]
 
 
+@contextlib.contextmanager
+def mcap_errors(path: Path) -> Iterator[None]:
+    """Turn whatever the mcap reader raises on a damaged file (it raises many types; see issue 5) into one
+    BagError naming the file."""
+    try:
+        yield
+    except Exception as exc:  # noqa: BLE001
+        raise BagError(f"{path}: unreadable MCAP ({type(exc).__name__}: {exc})") from exc
+
+
 def find_mcap(bag: str | Path) -> Path:
     p = Path(bag)
     if p.is_dir():
@@ -157,34 +168,34 @@ def read_bag(bag: str | Path, namespace: str = "/f18") -> BagContents:
     counts: dict[str, int] = {}
     topics: dict[str, str] = {}
     meta: dict[str, dict[str, str]] = {}
-    try:
-        with open(path, "rb") as f:
-            reader = make_reader(f, decoder_factories=[DecoderFactory()])
-            for rec in reader.iter_metadata():
-                meta[rec.name] = dict(rec.metadata)
-            for schema, channel, message, decoded in reader.iter_decoded_messages():
-                topics[channel.topic] = schema.name if schema else "?"
-                counts[channel.topic] = counts.get(channel.topic, 0) + 1
-                t = channel.topic
-                if t == f"{namespace}/state":
-                    states.append(list(decoded.data))
-                elif t == f"{namespace}/reference":
-                    refs.append(list(decoded.data))
-                elif t == f"{namespace}/surface_cmd":
-                    ns = decoded.header.stamp.sec * 1_000_000_000 + decoded.header.stamp.nanosec
-                    surfaces.append((ns, list(decoded.position)))
-                elif t == f"{namespace}/run_status":
-                    status.append(json.loads(decoded.data))
-    except BagError:
-        raise
-    except Exception as exc:  # the mcap reader raises many types on damaged files (see issue 5)
-        raise BagError(f"{path}: unreadable MCAP ({type(exc).__name__}: {exc})") from exc
+    with mcap_errors(path), open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for rec in reader.iter_metadata():
+            meta[rec.name] = dict(rec.metadata)
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
+            topics[channel.topic] = schema.name if schema else "?"
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            t = channel.topic
+            if t == f"{namespace}/state":
+                states.append(list(decoded.data))
+            elif t == f"{namespace}/reference":
+                refs.append(list(decoded.data))
+            elif t == f"{namespace}/surface_cmd":
+                ns = decoded.header.stamp.sec * 1_000_000_000 + decoded.header.stamp.nanosec
+                surfaces.append((ns, list(decoded.position)))
+            elif t == f"{namespace}/run_status":
+                status.append(json.loads(decoded.data))
     if not states:
         raise BagError(f"{path}: no {namespace}/state messages: not an f18-sil bag")
     S = np.array(sorted(states, key=lambda r: r[1]))
     R = {int(r[1]): r for r in refs}
     run = meta.get("f18_sil.run", {})
-    dt_ns = int(run.get("dt_ns", "0")) or int(round((S[1, 0] - S[0, 0]) * 1e9)) if len(S) > 1 else 1
+    # the plant period: from the manifest, else from the first two state stamps
+    dt_ns = int(run.get("dt_ns", "0"))
+    if not dt_ns:
+        if len(S) < 2:
+            raise BagError(f"{path}: one state and no dt_ns in the run manifest: cannot tell the plant period")
+        dt_ns = int(round((S[1, 0] - S[0, 0]) * 1e9))
     ks = S[:, 1].astype(int)
     X1r = np.array([R[k][2:5] if k in R else [np.nan] * 3 for k in ks])
     # deflections held: delta at step k is the latest surface_cmd stamped at or before k (as the plant applies it)

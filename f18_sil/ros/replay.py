@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from f18_sil.bag import BagError, find_mcap
+from f18_sil.bag import BagError, find_mcap, mcap_errors
 
 
 def _msg_class(type_name: str) -> type:
@@ -26,15 +26,10 @@ def iter_raw(bag: str | Path, topics: list[str] | None = None):  # type: ignore[
     from mcap.reader import make_reader
 
     path = find_mcap(bag)
-    try:
-        with open(path, "rb") as f:
-            reader = make_reader(f)
-            for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
-                yield channel.topic, schema.name if schema else "", message.log_time, message.data
-    except BagError:
-        raise
-    except Exception as exc:  # noqa: BLE001 - damaged file: one clear message
-        raise BagError(f"{path}: unreadable MCAP ({type(exc).__name__}: {exc})") from exc
+    with mcap_errors(path), open(path, "rb") as f:
+        reader = make_reader(f)
+        for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
+            yield channel.topic, schema.name if schema else "", message.log_time, message.data
 
 
 def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, context: Any = None,
