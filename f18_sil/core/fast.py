@@ -468,6 +468,7 @@ def _plant_advance(x, da, dr, de, td, c, dt):
     return out
 
 
+@register_jitable
 def _accel(x, da, dr, de, c):
     d = eom.rhs(x, da, dr, de, 0.0, c)
     Vd, chid, gamd = d[3], d[4], d[5]
@@ -475,6 +476,30 @@ def _accel(x, da, dr, de, c):
     sg, cg = math.sin(x[5]), math.cos(x[5])
     return np.array([Vd * cc * cg - V * sc * cg * chid - V * cc * sg * gamd,
                      Vd * sc * cg + V * cc * cg * chid - V * sc * sg * gamd, -Vd * sg - V * cg * gamd])
+
+
+def _plant_step_row(x, delta, td, c, dt, c_accel, use_accel, env, k_next, inject_nan, row):
+    """One step of the graph's plant node: the envelope check of (x(k), the commands), the RK4 step, the check of
+    x(k + 1), and its bag row (t_s, k + 1, x(k + 1), the accelerometer's X1'' or nan) written into ``row``.
+    Returns 0, or 1 (x(k) or a command outside: nothing done), or 2 (x(k + 1) outside: the row holds it)."""
+    if not (_state_ok(x, env) and _command_ok(delta, td, env)):
+        return 1
+    xn = np.empty(13)
+    _plant_rk4(x, delta[0], delta[1], delta[2], td, c, dt, xn)
+    if inject_nan:
+        xn[10] = math.nan
+    row[0] = k_next * dt
+    row[1] = k_next
+    for i in range(13):
+        row[2 + i] = xn[i]
+    if not _state_ok(xn, env):
+        return 2
+    if use_accel:
+        a = _accel(xn, delta[0], delta[1], delta[2], c_accel)
+        row[15], row[16], row[17] = a[0], a[1], a[2]
+    else:
+        row[15] = row[16] = row[17] = math.nan
+    return 0
 
 
 def _reference_rows(r, k0, dt, segs, seg_starts, lam, out):
@@ -544,7 +569,24 @@ def fast_plant_stepper(plant, dt_s, accel_source="measured_no_surface"):
             return self._acc(np.asarray(x, dtype=float), float(delta_rad[0]), float(delta_rad[1]),
                              float(delta_rad[2]), self._c_accel)
 
-    return FastPlantStepper()
+        def step_row(self, delta_rad, thrust_rate_lbf_s, env, inject_nan, row):
+            """advance + the checks + the bag row in one compiled call (:func:`_plant_step_row`); the status
+            0 / 1 / 2 tells the caller which reference check words the failure."""
+            status = self._step_row(self.x, delta_rad, float(thrust_rate_lbf_s), self._c, self.dt_s, self._c_accel,
+                                    self.accel_source != "design", env, self.k + 1, inject_nan, row)
+            if status != 1:
+                self.x = row[2:15].copy()
+                self.k += 1
+            return status
+
+        def warm_step_row(self, env):
+            """Compile or load :meth:`step_row` now (no state changes), not in the first step of a run."""
+            self._step_row(self.x, np.zeros(3), 0.0, self._c, self.dt_s, self._c_accel, self.accel_source != "design",
+                           env, self.k + 1, False, np.empty(18))
+
+    stepper = FastPlantStepper()
+    stepper._step_row = _piece(_plant_step_row)
+    return stepper
 
 
 class FastReferenceBlocks:
@@ -658,7 +700,7 @@ def warm_up(cfg) -> float:
 
     t0 = time.perf_counter()
     dt = 1.0 / cfg.rates.plant_hz
-    fast_plant_stepper(_Plant(cfg.truth, cfg.plant_options), dt, cfg.accel_source)
+    fast_plant_stepper(_Plant(cfg.truth, cfg.plant_options), dt, cfg.accel_source).warm_step_row(envelope_tuple(cfg))
     FastReferenceBlocks(cfg, dt, [0.0, 0.0, -cfg.truth.H_ft])
     FastOuterController(cfg.nominal_outer, cfg.outer)
     FastInnerController(cfg.nominal_inner, cfg.inner)

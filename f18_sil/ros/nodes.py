@@ -32,6 +32,7 @@ import numpy as np
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.clock import Clock as RclClock, ClockType
+from rclpy.serialization import deserialize_message
 
 from f18_inner_ctrl.core.inner import InnerController
 from f18_inner_ctrl.core.stepper import InnerStepper
@@ -44,6 +45,7 @@ from f18_sil.core.closed_loop import check_envelope, check_state
 from f18_sil.core.errors import F18SilError
 from f18_sil.ros import interfaces as itf
 from f18_sil.ros import rosparams
+from f18_sil.ros.wire import BlockWire, SurfaceWire
 from f18_sim.core.eom import Plant, body_yaw, euler_angles
 from f18_sim.core.stepper import PlantStepper
 
@@ -140,15 +142,23 @@ class PlantNode(F18Node):
 
             self.stepper = fast_plant_stepper(plant, self.dt_s, self.cfg.accel_source)
             self._inside = FastEnvelope(self.cfg)
+            self.stepper.warm_step_row(self._inside.env)
         else:
             self.stepper = PlantStepper(plant, self.dt_s, self.cfg.accel_source)
-        self._rows: list[list[float]] = []  # state rows since the last inner step
+        # the state rows since the last inner step (the next block), and the two messages of the inner loop in
+        # their serialized form (f18_sil.ros.wire: no rclpy message objects per step)
+        self._rows = np.empty((max(self.n_inner, 1), len(itf.LABELS["state"])))
+        self._n_rows = 0
+        self.state_wire = BlockWire("state")
+        for n in {1, self.n_inner, self.n_steps % self.n_inner} - {0}:
+            self.state_wire.learn(n)
+        self.surface_wire = SurfaceWire()
         self.pub_clock = self._pub("/clock")
         self.pub_state = self._pub("state")
         self.pub_outer_state = self._pub("outer_state")
         self.pub_odom = self._pub("odom")
         self.pub_status = self._pub("run_status")
-        self._sub("surface_cmd", self._on_surface)
+        self._sub("surface_cmd", self._on_surface, raw=True)
         self._sub("thrust_rate_cmd", self._on_thrust)
         self.ready_roles: set[str] = set()
         self.create_subscription(itf.TOPICS["ready"][0], "ready", self._on_ready, itf.STATUS_QOS)
@@ -212,9 +222,13 @@ class PlantNode(F18Node):
                                     f"lockstep_timeout_s = {self.timeout_s} s")
 
     # -- lockstep ---------------------------------------------------------------------------------------------------
-    def _on_surface(self, msg) -> None:  # type: ignore[no-untyped-def]
-        k = itf.from_time_msg(msg.header.stamp) // self.dt_ns
-        self.delta_by_k[k] = np.array(msg.position, dtype=float)
+    def _on_surface(self, raw: bytes) -> None:
+        got = self.surface_wire.decode(raw)
+        if got is None:  # not in the layout the inner node writes: rclpy's deserializer reads it
+            msg = deserialize_message(raw, itf.TOPICS["surface_cmd"][0])
+            got = itf.from_time_msg(msg.header.stamp), msg.position
+        k = got[0] // self.dt_ns
+        self.delta_by_k[k] = np.array(got[1], dtype=float)
         self.stats.arrived("inner", k, time.monotonic())
         self._t_last_progress = time.monotonic()
         if self.rt_factor == 0.0:
@@ -268,10 +282,8 @@ class PlantNode(F18Node):
                                                 f"of step {self._last_cmd_k[loop]} held for {held} steps > "
                                                 f"max_held_steps = {self.max_held_steps}")
                         return
-            if not self._check_and_maybe_finish(k):
+            if not self._step(k):
                 return
-            self.stepper.advance(self.delta, self.thrust_rate)
-            self._publish_step()
 
     def _check_and_maybe_finish(self, k: int) -> bool:
         """Envelope check and the end of the run at step k; False when the run has ended."""
@@ -298,47 +310,71 @@ class PlantNode(F18Node):
             if k % self.n_outer == 0:
                 self.thrust_rate = self.tdot_by_k.pop(k)
             self._t_last_progress = time.monotonic()
-            if not self._check_and_maybe_finish(k):
+            if not self._step(k):
                 return
-            self.stepper.advance(self.delta, self.thrust_rate)
-            self._publish_step()
 
-    def _publish_step(self) -> None:
-        """After reaching step k: keep its state row; at inner steps (and the last) publish the block; at outer
-        steps (and the last) /clock and odom. /clock goes first, so that the reference computes while the
-        controllers do."""
+    def _step(self, k: int) -> bool:
+        """The plant step from k with the commands in force, and what it publishes; False when the run ended."""
+        status = 1
+        if self._inside is not None and k < self.n_steps:
+            # compiled: the checks, the step and the row in one call; a failure is worded by the reference checks
+            status = self.stepper.step_row(self.delta, self.thrust_rate, self._inside.env,
+                                           k + 1 == self.inject_nan_k, self._rows[self._n_rows])
+        if status == 1:
+            if not self._check_and_maybe_finish(k):
+                return False
+            self.stepper.advance(self.delta, self.thrust_rate)
+            return self._publish_step()
+        if status == 2:
+            return self._publish_step(row_written=True)
+        self._n_rows += 1
+        return self._publish_ticks()
+
+    def _publish_step(self, row_written: bool = False) -> bool:
+        """After reaching step k: check the state, keep its row, publish what is due (:meth:`_publish_ticks`).
+        False when the state is bad: it is never published, the run ends at this step, the quantity named."""
         k, x = self.stepper.k, self.stepper.x
-        t_ns = k * self.dt_ns
-        if k == self.inject_nan_k:  # an injected numerical fault
+        if k == self.inject_nan_k and not row_written:  # an injected numerical fault
             x = self.stepper.x = x.copy()
             x[10] = math.nan
-        if self._inside is None or not self._inside.state_inside(x):
-            try:  # a bad state is never published: the run ends at this step, the quantity named
+        if row_written or self._inside is None or not self._inside.state_inside(x):
+            try:
                 check_state(x, self.cfg, k * self.dt_s)
             except F18SilError as exc:
                 self._finish("ABORTED", f"diverged: {exc}")
-                return
+                return False
+        acc = self.stepper.measured_accel(self.delta)
+        self._rows[self._n_rows] = [k * self.dt_s, k, *x, *((math.nan,) * 3 if acc is None else acc)]
+        self._n_rows += 1
+        return self._publish_ticks()
+
+    def _publish_ticks(self) -> bool:
+        """At inner steps (and the last) the state block; at outer steps (and the last) /clock, the outer state
+        row and odom. /clock goes first, so that the reference computes while the controllers do."""
+        k = self.stepper.k
+        t_ns = k * self.dt_ns
         last = k >= self.n_steps
         outer_tick = k % self.n_outer == 0 or last
         if outer_tick:
             self.pub_clock.publish(itf.clock_msg(t_ns))
-        acc = self.stepper.measured_accel(self.delta)
-        self._rows.append([k * self.dt_s, k, *x, *((math.nan,) * 3 if acc is None else acc)])
         if k % self.n_inner == 0 or last:
-            self.pub_state.publish(itf.block_array("state", np.array(self._rows)))
+            self.pub_state.publish(self.state_wire.encode(self._rows[:self._n_rows]))
             if k % self.n_outer == 0:
-                self.pub_outer_state.publish(itf.labelled_array("outer_state", self._rows[-1]))
-            self._rows.clear()
+                self.pub_outer_state.publish(itf.labelled_array("outer_state", self._rows[self._n_rows - 1]))
+            self._n_rows = 0
         now = time.monotonic()
-        for loop, n in (("inner", self.n_inner), ("outer", self.n_outer)):
-            if k % n == 0:
-                self.stats.sent(loop, k, now)
+        if k % self.n_inner == 0:
+            self.stats.sent("inner", k, now)
+        if k % self.n_outer == 0:
+            self.stats.sent("outer", k, now)
         if outer_tick:
+            x = self.stepper.x
             th, ph = euler_angles(x[4], x[5], x[6], x[7], x[8])
             psi = body_yaw(x[4], x[5], x[6], x[7], x[8])
             V, a, b = x[3], x[7], x[8]
             body_v = (V * math.cos(a) * math.cos(b), V * math.sin(b), V * math.sin(a) * math.cos(b))
             self.pub_odom.publish(itf.odometry_msg(t_ns, x, (th, ph, psi), body_v))
+        return True
 
     def _status(self, state: str, reason: str) -> None:
         s = itf.TOPICS["run_status"][0]()
@@ -446,6 +482,9 @@ class ReferenceNode(F18Node):
         self.next_block = 0
         self.n_blocks = self.n_steps // self.n_outer + 1
         self.pub_ref = self._pub("reference")
+        self.ref_wire = BlockWire("reference")
+        for n in {self.n_outer, self.n_steps + 1 - (self.n_blocks - 1) * self.n_outer} - {0}:
+            self.ref_wire.learn(n)
         self._sub("/clock", self._on_clock)
 
     def _on_clock(self, msg) -> None:  # type: ignore[no-untyped-def]
@@ -454,7 +493,7 @@ class ReferenceNode(F18Node):
         while self.next_block <= ahead:
             b = self.next_block
             n = min(self.n_outer, self.n_steps + 1 - b * self.n_outer)
-            self.pub_ref.publish(itf.block_array("reference", self.rows.next_rows(n)))
+            self.pub_ref.publish(self.ref_wire.encode(self.rows.next_rows(n)))
             self.next_block += 1
 
 
@@ -538,14 +577,18 @@ class InnerNode(F18Node):
         # fault injection (scripts/fault_campaign.py): a nan command at this step (-1: never)
         self.declare_parameter("inject_nan_command_at_step", -1)
         self.inject_nan_k = int(self.get_parameter("inject_nan_command_at_step").value)
-        self._sub("state", self._on_state)
+        self.state_wire = BlockWire("state")
+        for n in {1, self.n_inner, self.n_steps % self.n_inner} - {0}:
+            self.state_wire.learn(n)
+        self.surface_wire = SurfaceWire()
+        self._sub("state", self._on_state, raw=True)
         self._sub("omega_v_cmd", self._on_omega)
         self.states: dict[int, np.ndarray] = {}
         self.omegas: dict[int, np.ndarray] = {}
         self.next_k = 0
 
-    def _on_state(self, msg) -> None:  # type: ignore[no-untyped-def]
-        row = itf.rows_of(msg)[-1]
+    def _on_state(self, raw: bytes) -> None:
+        row = self.state_wire.read(raw)[-1]
         k = int(row[1])
         if k % self.n_inner == 0 and k >= self.next_k:
             self.states[k] = row[2:15].copy()
@@ -567,7 +610,7 @@ class InnerNode(F18Node):
                 self.stepper.on_outer(self.omegas.pop(k), t)
             out = self.stepper.update(x, t)
             delta = out.delta_rad if k != self.inject_nan_k else np.full(3, math.nan)
-            self.pub_surface.publish(itf.surface_msg(k * self.dt_ns, delta))
+            self.pub_surface.publish(self.surface_wire.encode(k * self.dt_ns, delta))
             k += self.n_inner
             self.next_k = k
 

@@ -31,6 +31,7 @@ from rclpy.serialization import serialize_message
 from f18_sil import __version__
 from f18_sil.bag import msg_definition, qos_yaml, write_metadata_yaml
 from f18_sil.ros import interfaces as itf
+from f18_sil.ros.wire import BlockWire
 
 CHUNK_BYTES = 64 * 1024
 
@@ -115,10 +116,9 @@ class RecorderNode(Node):
     def _stamp_reader(self, typ: type, topic: str):  # type: ignore[no-untyped-def]
         """A function raw CDR bytes -> sim-time stamp [ns], or None (use the latest stamp seen)."""
         if topic == "reference":
-            # a block, valid from its first row on: that row's step (50 Hz, so decoding it costs nothing)
-            from rclpy.serialization import deserialize_message
-
-            return lambda raw: int(deserialize_message(raw, typ).data[1]) * self.dt_ns
+            # a block, valid from its first row on: that row's step
+            wire = BlockWire("reference")
+            return lambda raw: int(wire.read(raw)[0, 1]) * self.dt_ns
         if topic in itf.LABELS:
             # a labelled array or a block of rows: the stamp is the last row's (state: the sample x(k))
             n = len(itf.LABELS[topic])

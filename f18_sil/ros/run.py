@@ -19,6 +19,7 @@ import rclpy
 import yaml
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
+from rclpy.task import Future
 
 from f18_sil.core.errors import ScenarioError
 from f18_sil.ros.nodes import NODE_CLASSES, PlantNode
@@ -44,14 +45,21 @@ def expected_counts(duration_s: float, plant_hz: float, inner_hz: float, outer_h
 
 
 def _spin_until(executor: Any, done: Any, poll_s: float = 0.05, plant: Any = None) -> None:
-    """Spin until ``done()`` is true or the context shuts down (SIGINT). A plain spin_once loop: with rclpy 7.1.6's
-    EventsExecutor, ``spin()`` and ``spin_until_future_complete()`` dispatched nothing in a stand-alone node
-    process here (measured; the same calls worked in one process with an explicit context)."""
+    """Spin until ``done()`` is true or the context shuts down (SIGINT).
+
+    Event-driven nodes (all but a real-time plant) spin for a poll period at a time, which dispatches every event
+    of that period in C++ (``done()`` is looked at between periods); a ``spin_once`` per event cost a Python loop
+    iteration per message. rclpy 7.1.6's EventsExecutor has no timeout on ``spin()``, so the period is the timeout
+    of ``spin_until_future_complete`` on a future nobody completes. The real-time plant takes one event at a time,
+    because it must step the plant between events when a step is due."""
     ctx = executor.context
+    if plant is None or plant.rt_factor == 0.0:
+        while not done() and ctx.ok():
+            executor.spin_until_future_complete(Future(), timeout_sec=poll_s)
+        return
     while not done() and ctx.ok():
-        executor.spin_once(timeout_sec=poll_s if plant is None else min(poll_s, plant.next_due_s()))
-        if plant is not None:
-            plant.rt_poll()  # real time: the steps that are due (nothing in lockstep)
+        executor.spin_once(timeout_sec=min(poll_s, plant.next_due_s()))
+        plant.rt_poll()  # real time: the steps that are due
 
 
 def _interrupt(signum: int, _frame: Any) -> None:

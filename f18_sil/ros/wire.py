@@ -1,0 +1,208 @@
+"""The serialized (CDR) form of the inner loop's two messages, ``surface_cmd`` and ``state``, written and read
+without rclpy message objects.
+
+Per inner step the graph moves these two messages, and rclpy's conversions (a Python message object into a C
+struct into CDR on publish; CDR into a C struct into Python objects on take) cost more than both control laws
+(measured here: 18 us to build and serialize a JointState, 19 us to take one; about 2 us each way here).
+
+Nothing about the layout is written by hand. Each codec serializes a template message with rclpy's own serializer
+and learns from the deserializer which bytes matter:
+- the content length: rclpy's serializer may append bytes past the message (a 116-byte JointState comes out as 124);
+- the padding: the serializer leaves alignment padding uninitialised, so two serializations of one message can
+  differ. A byte is padding when changing it leaves the deserialized message unchanged.
+The variable fields (the stamp, the three positions, the rows) are found by serializing probe values. Encoding
+writes new values into the template (padding zeroed). Decoding checks every other significant byte against the
+template (same frame, names, labels, sizes) and returns None for anything else, so that the caller falls back to
+rclpy's deserializer: the fast path never misreads a message it did not expect. tests/unit/test_wire.py compares
+both directions with ``serialize_message`` / ``deserialize_message``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import struct
+import sys
+from collections.abc import Iterator
+
+import numpy as np
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from f18_sil.ros import interfaces as itf
+
+_LITTLE = sys.byteorder == "little"  # CDR here is little-endian (the encapsulation header says so); so is x86/arm64
+
+
+def _deserializes_to(cdr: bytes, typ: type, msg) -> bool:  # type: ignore[no-untyped-def]
+    try:
+        return bool(deserialize_message(cdr, typ) == msg)
+    except Exception:  # noqa: BLE001 - rclpy raises RMWError (Fast CDR) on a short or malformed buffer
+        return False
+
+
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[None]:
+    """The deserializer prints each refusal to the process's stderr (C code); the probing below makes hundreds."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+def significant(cdr: bytes, typ: type, first: int = 0, last: int | None = None) -> tuple[int, list[tuple[int, int]]]:
+    """(content length, spans [start, end) of the bytes in [first, last) the deserialized message depends on)."""
+    with _quiet_stderr():
+        return _significant(cdr, typ, first, last)
+
+
+def _significant(cdr: bytes, typ: type, first: int, last: int | None) -> tuple[int, list[tuple[int, int]]]:
+    msg = deserialize_message(cdr, typ)
+    end = len(cdr)
+    while end > 4 and _deserializes_to(cdr[:end - 1], typ, msg):
+        end -= 1
+    last = end if last is None else min(last, end)
+    keep = []
+    for i in range(first, last):
+        flipped = cdr[:i] + bytes([cdr[i] ^ 0xA5]) + cdr[i + 1:end]
+        keep.append(not _deserializes_to(flipped, typ, msg))
+    spans: list[tuple[int, int]] = []
+    for j, k in enumerate(keep):
+        i = first + j
+        if k and spans and spans[-1][1] == i:
+            spans[-1] = (spans[-1][0], i + 1)
+        elif k:
+            spans.append((i, i + 1))
+    return end, spans
+
+
+def _zero_padding(cdr: bytes, spans: list[tuple[int, int]], first: int, last: int) -> bytes:
+    out = bytearray(last - first)
+    for s, e in spans:
+        out[s - first:e - first] = cdr[s:e]
+    return bytes(out)
+
+
+class SurfaceWire:
+    """``surface_cmd`` (sensor_msgs/JointState: stamp, frame base_link_frd, the three surface names, three
+    positions, no velocity or effort)."""
+
+    def __init__(self) -> None:
+        probe = (1.0e-3 * math.pi, 2.0e-3 * math.e, 3.0e-3 * math.sqrt(2.0))
+        t = serialize_message(itf.surface_msg(123_456_789_012, probe))
+        off = t.find(struct.pack("<3d", *probe))
+        if off < 0 or struct.unpack_from("<iI", t, 4) != (123, 456_789_012) or t.find(t[off:off + 24], off + 1) >= 0:
+            raise RuntimeError("surface_cmd: cannot locate the stamp and positions in the CDR template")
+        self.end, spans = significant(t, JointState)
+        if self.end % 4:
+            raise RuntimeError(f"surface_cmd: a content of {self.end} bytes would need CDR end padding")
+        # what a typed publish puts on the wire: the content alone (rclpy's serialize_message appends more, and
+        # readers such as rosbags refuse a message longer than its content)
+        self.size = self.end
+        self.pos_offset = off
+        # the fixed spans: everything significant except the stamp [4, 12) and the positions [off, off + 24)
+        self.fixed = [(s, e) for s, e in _cut(spans, [(4, 12), (off, off + 24)])]
+        self.fixed_bytes = [t[s:e] for s, e in self.fixed]
+        z = _zero_padding(t, spans, 0, self.end)
+        mid, tail = z[12:off], z[off + 24:]
+        self._pack = struct.Struct(f"<4siI{len(mid)}s3d{len(tail)}s").pack
+        self._head, self._mid, self._tail = z[:4], mid, tail
+
+    def encode(self, t_ns: int, delta_rad) -> bytes:  # type: ignore[no-untyped-def]
+        sec, nsec = divmod(t_ns, 1_000_000_000)
+        return self._pack(self._head, sec, nsec, self._mid, float(delta_rad[0]), float(delta_rad[1]),
+                          float(delta_rad[2]), self._tail)
+
+    def decode(self, raw: bytes) -> tuple[int, tuple[float, float, float]] | None:
+        """(t_ns, positions) of a message in exactly the template's layout, else None."""
+        if len(raw) < self.end:
+            return None
+        for (s, e), b in zip(self.fixed, self.fixed_bytes):
+            if raw[s:e] != b:
+                return None
+        sec, nsec = struct.unpack_from("<iI", raw, 4)
+        return sec * 1_000_000_000 + nsec, struct.unpack_from("<3d", raw, self.pos_offset)
+
+
+def _cut(spans: list[tuple[int, int]], holes: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    """``spans`` minus the ``holes``."""
+    out = []
+    for s, e in spans:
+        pieces = [(s, e)]
+        for hs, he in holes:
+            nxt = []
+            for a, b in pieces:
+                if he <= a or hs >= b:
+                    nxt.append((a, b))
+                    continue
+                if a < hs:
+                    nxt.append((a, hs))
+                if he < b:
+                    nxt.append((he, b))
+            pieces = nxt
+        out += pieces
+    return out
+
+
+class BlockWire:
+    """A block of rows (std_msgs/Float64MultiArray with the two-dimensional layout of
+    :func:`f18_sil.ros.interfaces.block_array`). The float64 data ends the message, so a block of n rows is a fixed
+    prefix followed by the rows' bytes; each row count's prefix is learnt on first use."""
+
+    def __init__(self, kind: str) -> None:
+        self.kind = kind
+        self.m = len(itf.LABELS[kind])
+        self._by_rows: dict[int, tuple[bytes, list[tuple[int, int]], list[bytes]]] = {}
+        self._rows_by_size: dict[int, int] = {}
+
+    def learn(self, n: int) -> None:
+        """Learn the layout of blocks of ``n`` rows (once per n; a few ms)."""
+        if n in self._by_rows:
+            return
+        probe = np.arange(n * self.m, dtype=float).reshape(n, self.m) + 0.5
+        t = serialize_message(itf.block_array(self.kind, probe))
+        body = probe.astype("<f8").tobytes()
+        p = len(t) - len(body)
+        if not t.endswith(body):
+            raise RuntimeError(f"{self.kind}: the rows are not the end of the CDR template")
+        end, spans = significant(t, Float64MultiArray, 0, p)
+        if end != len(t):
+            raise RuntimeError(f"{self.kind}: bytes past the rows in the CDR template")
+        self._by_rows[n] = (_zero_padding(t, spans, 0, p), spans, [t[s:e] for s, e in spans])
+        self._rows_by_size[len(t)] = n
+
+    def encode(self, rows: np.ndarray) -> bytes:
+        n = rows.shape[0]
+        if not _LITTLE or rows.ndim != 2 or rows.shape[1] != self.m or n == 0:
+            return serialize_message(itf.block_array(self.kind, rows))
+        if n not in self._by_rows:
+            self.learn(n)
+        return self._by_rows[n][0] + np.ascontiguousarray(rows, dtype=float).tobytes()
+
+    def decode(self, raw: bytes) -> np.ndarray | None:
+        """The rows (n, m), read-only, of a block in a learnt layout, else None."""
+        n = self._rows_by_size.get(len(raw))
+        if n is None or not _LITTLE:
+            return None
+        prefix, spans, fixed = self._by_rows[n]
+        for (s, e), b in zip(spans, fixed):
+            if raw[s:e] != b:
+                return None
+        return np.frombuffer(raw, dtype=np.float64, offset=len(prefix)).reshape(n, self.m)
+
+    def read(self, raw: bytes) -> np.ndarray:
+        """The rows of any block on the topic: :meth:`decode`, else rclpy's deserializer (then blocks of that
+        many rows are learnt, so that the next one decodes directly). A bad layout raises BagError."""
+        rows = self.decode(raw)
+        if rows is None:
+            rows = itf.rows_of(deserialize_message(raw, Float64MultiArray))
+            if rows.shape[1] == self.m and rows.shape[0] > 0:
+                self.learn(rows.shape[0])
+        return rows

@@ -1,0 +1,101 @@
+"""The serialized forms of surface_cmd and state (f18_sil.ros.wire) against rclpy's own serializer and
+deserializer, the second formulation: both directions exact, anything else refused (None), never misread."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+pytest.importorskip("rclpy")
+
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from f18_sil.ros import interfaces as itf  # noqa: E402
+from f18_sil.ros.wire import BlockWire, SurfaceWire  # noqa: E402
+
+SURFACE = SurfaceWire()
+STATE = BlockWire("state")
+for _n in (1, 2, 3):
+    STATE.learn(_n)
+
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+stamps = st.integers(min_value=0, max_value=2**31 * 10**9 - 1)
+
+
+@settings(max_examples=200, deadline=None)
+@given(stamps, st.tuples(finite, finite, finite))
+def test_surface_both_directions_equal_rclpy(t_ns, delta):
+    msg = itf.surface_msg(t_ns, delta)
+    assert deserialize_message(SURFACE.encode(t_ns, delta), JointState) == msg
+    assert SURFACE.decode(serialize_message(msg)) == (t_ns, delta)
+
+
+def test_surface_keeps_nan_and_inf_bits():
+    t_ns, got = SURFACE.decode(SURFACE.encode(4_000_000, (math.nan, math.inf, -0.0)))
+    assert t_ns == 4_000_000 and math.isnan(got[0]) and got[1] == math.inf and math.copysign(1, got[2]) < 0
+
+
+@pytest.mark.parametrize("change", ["frame", "names", "velocity", "four positions"])
+def test_surface_other_layouts_are_refused(change):
+    msg = itf.surface_msg(2_000_000, (0.1, 0.2, 0.3))
+    if change == "frame":
+        msg.header.frame_id = "base_link"
+    elif change == "names":
+        msg.name = ["aileron", "stabilator", "rudder"]
+    elif change == "velocity":
+        msg.velocity = [0.0, 0.0, 0.0]
+    else:
+        msg.position = [0.1, 0.2, 0.3, 0.4]
+    assert SURFACE.decode(serialize_message(msg)) is None
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(min_value=1, max_value=3), st.data())
+def test_block_both_directions_equal_rclpy(n, data):
+    rows = np.array(data.draw(st.lists(st.lists(finite, min_size=18, max_size=18), min_size=n, max_size=n)))
+    msg = itf.block_array("state", rows)
+    assert deserialize_message(STATE.encode(rows), Float64MultiArray) == msg
+    np.testing.assert_array_equal(STATE.decode(serialize_message(msg)), rows)
+
+
+def test_block_other_layouts_are_refused_and_read_falls_back():
+    rows = np.arange(5 * 18, dtype=float).reshape(5, 18)
+    raw = serialize_message(itf.block_array("state", rows))
+    wire = BlockWire("state")
+    assert wire.decode(raw) is None  # 5 rows: not learnt
+    np.testing.assert_array_equal(wire.read(raw), rows)  # rclpy reads it, and 5-row blocks are learnt
+    np.testing.assert_array_equal(wire.decode(raw), rows)
+    other = itf.block_array("state", rows)
+    other.layout.dim[1].label = "something,else"
+    assert wire.decode(serialize_message(other)) is None
+    single = serialize_message(itf.labelled_array("outer_state", list(rows[0])))  # one dimension, not a block
+    assert wire.decode(single) is None
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(["surface", "state"]), st.data())
+def test_a_corrupted_message_is_never_misread(kind, data):
+    """Flip bytes of a valid message: the codec returns None, or exactly what rclpy's deserializer reads."""
+    if kind == "surface":
+        raw = bytearray(serialize_message(itf.surface_msg(6_000_000, (0.25, -0.5, 0.125))))
+    else:
+        raw = bytearray(serialize_message(itf.block_array("state", np.linspace(0, 1, 36).reshape(2, 18))))
+    for _ in range(data.draw(st.integers(min_value=1, max_value=3))):
+        i = data.draw(st.integers(min_value=0, max_value=len(raw) - 1))
+        raw[i] ^= data.draw(st.integers(min_value=1, max_value=255))
+    raw = bytes(raw)
+    got = SURFACE.decode(raw) if kind == "surface" else STATE.decode(raw)
+    if got is None:
+        return
+    if kind == "surface":
+        msg = deserialize_message(raw, JointState)
+        assert got == (itf.from_time_msg(msg.header.stamp), tuple(msg.position))
+        assert list(msg.name) == list(itf.SURFACE_NAMES) and msg.header.frame_id == itf.FRAME_FRD
+    else:
+        msg = deserialize_message(raw, Float64MultiArray)
+        np.testing.assert_array_equal(got, itf.rows_of(msg))
+        assert msg.layout.dim[1].label == ",".join(itf.LABELS["state"])
