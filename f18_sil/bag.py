@@ -363,22 +363,25 @@ def _contents(s: Scan, namespace: str) -> BagContents:
         if len(S) < 2:
             raise BagError(f"{path}: one state and no dt_ns in the run manifest: cannot tell the plant period")
         dt_ns = int(round((S[1, 0] - S[0, 0]) * 1e9))
+    delay = _command_delay_steps(run.get("scenario_yaml", ""))
     if s.kind == "TRUNCATED":
         # a prefix ends where its evidence ends: beyond the last command or reference row that made it to the
         # file, a step's deflection or reference is unknown (not "held"), so those steps are left out
         last_cmd = max((t for t, _ in surfaces), default=-1) // dt_ns
+        last_cmd = last_cmd + delay if last_cmd >= 0 else last_cmd
         last_ref = max(R, default=-1)
         S = S[S[:, 1] <= min(last_cmd, last_ref)]
         if len(S) == 0:
             raise BagError(f"{path}: TRUNCATED before the first command: nothing usable ({s.detail})", "CORRUPT")
     ks = S[:, 1].astype(int)
     X1r = np.array([R[k][2:5] if k in R else [np.nan] * 3 for k in ks])
-    # deflections held: delta at step k is the latest surface_cmd stamped at or before k (as the plant applies it)
+    # deflections held, as the plant applies them: delta at step k is the latest surface_cmd stamped at or before
+    # k - rates.command_delay_steps (trim before the first)
     surfaces.sort()
     d = np.zeros((len(ks), 3))
     j, cur = 0, np.zeros(3)
     for i, k in enumerate(ks):
-        while j < len(surfaces) and surfaces[j][0] <= k * dt_ns:
+        while j < len(surfaces) and surfaces[j][0] <= (k - delay) * dt_ns:
             cur = np.array(surfaces[j][1])
             j += 1
         d[i] = cur
@@ -394,6 +397,17 @@ def _contents(s: Scan, namespace: str) -> BagContents:
     with mcap_errors(path):
         loop_stats = json.loads(meta.get("f18_sil.loop_stats", {}).get("json", "{}"))
     return BagContents(path, meta, topics, counts, series, end_state, reason, loop_stats, s.kind, s.detail)
+
+
+def _command_delay_steps(scenario_yaml: str) -> int:
+    """rates.command_delay_steps of the run manifest's scenario (0 when absent: bags written before the key)."""
+    import yaml
+
+    try:
+        doc = yaml.safe_load(scenario_yaml) if scenario_yaml else {}
+        return int(((doc or {}).get("rates") or {}).get("command_delay_steps") or 0)
+    except (yaml.YAMLError, AttributeError, TypeError, ValueError) as exc:
+        raise BagError(f"the run manifest's scenario does not parse: {exc}", "CORRUPT") from exc
 
 
 def bag_metrics(contents: BagContents) -> dict[str, Any]:

@@ -207,6 +207,9 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--real-time", nargs="?", type=float, const=1.0, default=None, metavar="FACTOR",
                     help="pace the plant against the wall clock (FACTOR sim s per wall s, default 1); commands are "
                          "held when late and missed deadlines counted")
+    la.add_argument("--rt-priority", type=int, default=50, metavar="N",
+                    help="with --real-time: run the plant and controller processes at SCHED_FIFO priority N "
+                         "(1..99, default 50 as ros2_control; 0: off); the recorder stays time-shared")
     la.set_defaults(func=_cmd_launch)
 
     me = sub.add_parser("metrics", help="metrics of a recorded run, from the bag alone")

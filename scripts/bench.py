@@ -193,7 +193,10 @@ def graph_rows(duration_s: float, bound_us: dict, work: Path) -> list[dict]:
                                      "bound: round trip, one process, events"),
                                     ("graph lockstep, multi-process, zstd", ["--compression", "zstd"],
                                      "bound: round trip, two processes, events"),
-                                    ("graph real time x1, multi-process", ["--real-time", "1"], None)):
+                                    ("graph real time x1, multi-process", ["--real-time", "1"], None),
+                                    # the same with a computational delay of one plant step: 2 ms for each command
+                                    ("graph real time x1, multi-process, command delay 1 step",
+                                     ["--real-time", "1", "--set", "rates.command_delay_steps=1"], None)):
         res = _launch(extra, work / re.sub(r"\W+", "_", label), duration_s)
         st = res["stats"]
         n_inner = int(duration_s * 500)
@@ -220,7 +223,11 @@ def graph_rows(duration_s: float, bound_us: dict, work: Path) -> list[dict]:
             row["target"] = ">= 5x real time, <= 1.5x bound" if "multi" in label else ">= 25x real time"
         if "real time" in label:
             inner = st.get("inner", {})
+            outer = st.get("outer", {})
             row.update({"missed_inner": inner.get("missed_deadlines"), "deadlines_inner": inner.get("deadlines"),
+                        "missed_outer": outer.get("missed_deadlines"), "deadlines_outer": outer.get("deadlines"),
+                        "inner_latency_max_ms": inner.get("latency", {}).get("max_ms"),
+                        "inner_period_p50_ms": inner.get("period", {}).get("p50_ms"),
                         "jitter_p99_ms": inner.get("jitter_p99_ms"),
                         "target": "inner period p99 within 0.5 ms of 2 ms, no missed deadline"})
         rows.append(row)
@@ -250,7 +257,8 @@ def table(rows: list[dict]) -> str:
                 res += f", {_f(r['ratio_to_bound'])}x bound"
             res += f", inner latency p50/p99 {_f(r.get('inner_latency_p50_ms'))}/{_f(r.get('inner_latency_p99_ms'))} ms"
             if "missed_inner" in r:
-                res += (f", missed {r['missed_inner']}/{r['deadlines_inner']}, "
+                res += (f", missed {r['missed_inner']}/{r['deadlines_inner']} inner, "
+                        f"{r.get('missed_outer')}/{r.get('deadlines_outer')} outer, "
                         f"period p99 {_f(r['inner_period_p99_ms'])} ms")
             res += f", lost {r.get('messages_lost')}, {_f(r.get('bag_mb_per_sim_min'))} MB/sim min"
         else:

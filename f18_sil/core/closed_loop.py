@@ -18,6 +18,7 @@ the envelope of the linear aerodynamics), with the step and the quantity named.
 
 from __future__ import annotations
 
+import collections
 import math
 from dataclasses import dataclass, field
 
@@ -46,8 +47,14 @@ class Rates:
     inner_hz: float = 500.0
     outer_hz: float = 50.0
     continuous_hz: float = 2000.0
+    #: plant steps from a sample to the application of the commands computed on it (multirate): 0 is the ideal
+    #: zero-delay law; n >= 1 is a computational delay budget, what a real-time loop needs (README "Real time")
+    command_delay_steps: int = 0
 
     def __post_init__(self) -> None:
+        if not isinstance(self.command_delay_steps, int) or not 0 <= self.command_delay_steps <= 1000:
+            raise ParameterError(out_of_range("rates.command_delay_steps", self.command_delay_steps,
+                                              "an integer in [0, 1000] (plant steps)"))
         for n in ("plant_hz", "inner_hz", "outer_hz", "continuous_hz"):
             v = getattr(self, n)
             if not math.isfinite(v) or v <= 0.0:
@@ -227,23 +234,33 @@ class MultirateLoop:
         self.outer = OuterStepper(OuterController(cfg.nominal_outer, cfg.outer), self.n_outer * self.dt_s)
         self.inner = InnerStepper(InnerController(cfg.nominal_inner, cfg.inner), self.n_inner * self.dt_s,
                                   self.n_outer * self.dt_s, cfg.surface_limits, cfg.truth.delta_e_trim_rad)
-        self.delta = np.zeros(3)
+        self.delta = np.zeros(3)  # the commands as computed (held between the loops' steps)
         self.thrust_rate = 0.0
         self.s1 = np.zeros(4)
+        # the commands as applied: those computed rates.command_delay_steps plant steps earlier (trim before)
+        self.delay = cfg.rates.command_delay_steps
+        self._computed: collections.deque[tuple[np.ndarray, float]] = collections.deque()
+        self.delta_applied = np.zeros(3)
+        self.thrust_rate_applied = 0.0
 
     def controls(self) -> None:
         """The laws due at the current step k, on the sampled state: outer first (same sample), then inner."""
         k, t = self.plant.k, self.plant.k * self.dt_s
         if k % self.n_outer == 0:
-            out = self.outer.update(self.plant.x, self.ref.at(k), self.plant.measured_accel(self.delta))
+            # the accelerometer sees the deflections the aircraft has (applied over the last plant step)
+            out = self.outer.update(self.plant.x, self.ref.at(k), self.plant.measured_accel(self.delta_applied))
             self.thrust_rate = float(out.u_c[0])
             self.inner.on_outer(out.u_c[1:], t)
             self.s1 = out.s1
         if k % self.n_inner == 0:
             self.delta = self.inner.update(self.plant.x, t).delta_rad
+        # the commands in force over [k, k + 1]: computed at k - delay (a pure delay of the held signals)
+        self._computed.append((self.delta, self.thrust_rate))
+        if len(self._computed) > self.delay:
+            self.delta_applied, self.thrust_rate_applied = self._computed.popleft()
 
     def step(self) -> None:
-        self.plant.advance(self.delta, self.thrust_rate)
+        self.plant.advance(self.delta_applied, self.thrust_rate_applied)
 
 
 def simulate_multirate(cfg: ClosedLoopConfig) -> RunResult:
@@ -257,10 +274,10 @@ def simulate_multirate(cfg: ClosedLoopConfig) -> RunResult:
             t = k * loop.dt_s
             check_state(loop.plant.x, cfg, t)  # before the laws use the sample
             loop.controls()
-            check_command(loop.delta, loop.thrust_rate, cfg, t)
+            check_command(loop.delta_applied, loop.thrust_rate_applied, cfg, t)
             ref = loop.ref.at(k)
-            rec.put(t, loop.plant.x, loop.delta, loop.thrust_rate, loop.inner.omega_v, ref.X1r, loop.s1,
-                    ref.V_chi_gamma_r)
+            rec.put(t, loop.plant.x, loop.delta_applied, loop.thrust_rate_applied, loop.inner.omega_v, ref.X1r,
+                    loop.s1, ref.V_chi_gamma_r)
             if k < n_steps:
                 loop.step()
     except F18SilError as exc:
@@ -280,6 +297,9 @@ def simulate_continuous(cfg: ClosedLoopConfig) -> RunResult:
     if cfg.accel_source == "measured":
         raise ParameterError("outer.accel_source = 'measured' is not defined in continuous mode (an algebraic loop "
                              "through the elevator lift); allowed there: 'design', 'measured_no_surface'")
+    if cfg.rates.command_delay_steps:
+        raise ParameterError(out_of_range("rates.command_delay_steps", cfg.rates.command_delay_steps,
+                                          "0 in continuous mode (a delay in plant steps is a multirate setting)"))
     # inner.omega_v_dot_source is the multirate rate transition; here omega_v is continuous and Eq. (43) is used
     dt = 1.0 / cfg.rates.continuous_hz
     plant = Plant(cfg.truth, cfg.plant_options)

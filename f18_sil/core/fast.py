@@ -268,8 +268,8 @@ def _command_ok(delta, tdot, env):
 def _run(x0, c_truth, c_accel, accel_code, dprm, og, eps_o, ig, l_gain, mu, B0_inv, V0_inner, c_inner,
          f_omega_nominal, foh, tau, alpha_filter, lim_on, anti_windup, lim_lo, lim_hi, lim_step, lag_alpha, outer_aw,
          segs, seg_starts, lam,
-         env, dt, n_inner, n_outer, n_steps, out_t, out_x, out_delta, out_tdot, out_wv, out_X1r, out_s1, out_vcg,
-         fail_x, fail_u):
+         env, dt, n_inner, n_outer, n_steps, delay, out_t, out_x, out_delta, out_tdot, out_wv, out_X1r, out_s1,
+         out_vcg, fail_x, fail_u):
     """MultirateLoop + simulate_multirate. Returns (status, rows written, cond(B_s) at a singular step)."""
     x = x0.copy()
     xn = np.empty(13)
@@ -286,8 +286,12 @@ def _run(x0, c_truth, c_accel, accel_code, dprm, og, eps_o, ig, l_gain, mu, B0_i
     wv, wv_prev, slope = np.zeros(3), np.zeros(3), np.zeros(3)
     w_cmd, w_dot = np.empty(3), np.empty(3)
     xi_dot, eta_dot = np.empty(3), np.empty(3)
-    delta = np.zeros(3)
+    delta = np.zeros(3)  # the command as computed (held)
     delta_sent = np.zeros(3)  # InnerStepper.delta: the last command sent
+    # MultirateLoop's delay line: the computed commands of the last ``delay`` steps (a ring), and those applied
+    held_delta, held_tdot = np.zeros((delay + 1, 3)), np.zeros(delay + 1)
+    delta_app = np.zeros(3)
+    tdot_app = 0.0
     limited = np.zeros(3, dtype=np.bool_)
     a_meas = np.zeros(3)
     tdot = 0.0
@@ -302,8 +306,8 @@ def _run(x0, c_truth, c_accel, accel_code, dprm, og, eps_o, ig, l_gain, mu, B0_i
         _ref_outputs(r, R)
         if k % n_outer == 0:
             use_meas = accel_code != 0
-            if use_meas:  # PlantStepper.accel_at: X1'' = J1(X2) X2' at the held deflections, T' = 0
-                d = eom.rhs(x, delta[0], delta[1], delta[2], 0.0, c_accel)
+            if use_meas:  # PlantStepper.accel_at: X1'' = J1(X2) X2' at the applied deflections, T' = 0
+                d = eom.rhs(x, delta_app[0], delta_app[1], delta_app[2], 0.0, c_accel)
                 Vd, chid, gamd = d[3], d[4], d[5]
                 V, sc, cc = x[3], math.sin(x[4]), math.cos(x[4])
                 sg, cg = math.sin(x[5]), math.cos(x[5])
@@ -356,21 +360,28 @@ def _run(x0, c_truth, c_accel, accel_code, dprm, og, eps_o, ig, l_gain, mu, B0_i
             for i in range(3):
                 eta[i] = eta[i] + dt_inner * eta_dot[i]
                 delta_sent[i] = delta[i]
-        if not _command_ok(delta, tdot, env):
-            fail_u[:3] = delta
-            fail_u[3] = tdot
+        j = k % (delay + 1)  # the delay line: in at k, out at k + delay
+        held_delta[j] = delta
+        held_tdot[j] = tdot
+        if k >= delay:
+            jo = (k - delay) % (delay + 1)
+            delta_app[:] = held_delta[jo]
+            tdot_app = held_tdot[jo]
+        if not _command_ok(delta_app, tdot_app, env):
+            fail_u[:3] = delta_app
+            fail_u[3] = tdot_app
             return BAD_COMMAND, k, 0.0
         out_t[k] = t
         out_x[k] = x
-        out_delta[k] = delta
-        out_tdot[k] = tdot
+        out_delta[k] = delta_app
+        out_tdot[k] = tdot_app
         out_wv[k] = wv
         for i in range(3):
             out_X1r[k, i] = R[0, i]
         out_s1[k] = s1
         out_vcg[k, 0], out_vcg[k, 1], out_vcg[k, 2] = r[0], r[3], r[6]
         if k < n_steps:
-            _plant_rk4(x, delta[0], delta[1], delta[2], tdot, c_truth, dt, xn)
+            _plant_rk4(x, delta_app[0], delta_app[1], delta_app[2], tdot_app, c_truth, dt, xn)
             x[:] = xn
             _ref_step(t, r, segs, seg_starts, lam, dt)
     return COMPLETED, n_steps + 1, 0.0
@@ -436,7 +447,7 @@ def simulate_multirate_fast(cfg):
         ig.omega_v_dot_source == "foh", float(ig.tau_s), 1.0 - math.exp(-(n_inner * dt) / ig.tau_s),
         bool(lims.enabled), bool(lims.anti_windup), lo, hi, step,
         1.0 - math.exp(-(n_inner * dt) / lims.lag_s) if lims.lag_s > 0.0 else 0.0, bool(og.anti_windup), segs,
-        segs[:, 0].copy(), lam, envt, dt, n_inner, n_outer, n_steps,
+        segs[:, 0].copy(), lam, envt, dt, n_inner, n_outer, n_steps, r.command_delay_steps,
         out["t"], out["x"], out["delta"], out["tdot"], out["wv"], out["X1r"], out["s1"], out["vcg"], fail_x, fail_u)
     diverged, reason = status != COMPLETED, "completed"
     if status != COMPLETED:

@@ -84,6 +84,7 @@ SCHEMA: dict[str, Any] = {
         "inner_hz": (_NUM, _rng(0.0, 100000.0), 500.0),
         "outer_hz": (_NUM, _rng(0.0, 100000.0), 50.0),
         "continuous_hz": (_NUM, _rng(100.0, 100000.0, lo_open=False), 2000.0),
+        "command_delay_steps": (int, _rng(0, 1000, lo_open=False), 0),
     },
     "outer": {
         "k_v0": (_NUM, _rng(0.0), 3.375), "k_v1": (_NUM, _rng(0.0), 6.75), "k_v2": (_NUM, _rng(0.0), 4.5),
@@ -151,6 +152,11 @@ def _validate(doc: Any, schema: dict[str, Any], path: str) -> None:
             if isinstance(v, bool) or not isinstance(v, _NUM) or not math.isfinite(float(v)):
                 raise ScenarioError(out_of_range(where, v, "a finite number" + (f" in {check[1]}" if check else "")))
             if check and not check[0](float(v)):
+                raise ScenarioError(out_of_range(where, v, check[1]))
+        elif typ is int:
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ScenarioError(out_of_range(where, v, "an integer" + (f" in {check[1]}" if check else "")))
+            if check and not check[0](v):
                 raise ScenarioError(out_of_range(where, v, check[1]))
         elif not isinstance(v, typ):
             raise ScenarioError(out_of_range(where, v, f"a {typ.__name__}"))
@@ -292,7 +298,8 @@ def build(doc: dict[str, Any]) -> Scenario:
                                max_deg=tuple(float(a[f"{s}_max_deg"]) for s in surf),
                                rate_deg_s=tuple(float(a[f"{s}_rate_deg_s"]) for s in surf))
         ra = r["rates"]
-        rates = Rates(float(ra["plant_hz"]), float(ra["inner_hz"]), float(ra["outer_hz"]), float(ra["continuous_hz"]))
+        rates = Rates(float(ra["plant_hz"]), float(ra["inner_hz"]), float(ra["outer_hz"]), float(ra["continuous_hz"]),
+                      int(ra["command_delay_steps"]))
         ref = r["reference"]
         cfg = ClosedLoopConfig(
             truth=truth, nominal_outer=nominal_outer, nominal_inner=nominal_inner,

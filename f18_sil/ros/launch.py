@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import functools
 import json
 import os
 import shutil
@@ -145,8 +146,28 @@ def stop(proc: subprocess.Popen, budget_s: float = 5.0) -> int:
     return proc.wait()
 
 
+def _child_setup(rt_priority: int = 0) -> None:
+    """preexec_fn: die with the launcher; with ``rt_priority``, run at that SCHED_FIFO priority (threads the node
+    creates inherit it)."""
+    _die_with_parent()
+    if rt_priority:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
+
+
+def rt_priority_allowed(priority: int) -> str | None:
+    """None if this process may start children at SCHED_FIFO ``priority``, else why not (no CAP_SYS_NICE, no
+    RLIMIT_RTPRIO, or no SCHED_FIFO on this OS)."""
+    if not hasattr(os, "SCHED_FIFO"):
+        return "this OS has no SCHED_FIFO"
+    try:
+        subprocess.run(["true"], preexec_fn=functools.partial(_child_setup, priority), check=True, timeout=10)
+    except (subprocess.SubprocessError, OSError) as exc:
+        return f"SCHED_FIFO priority {priority} refused ({exc})"
+    return None
+
+
 def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir: Path,
-                     real_time_factor: float = 0.0) -> tuple[int, dict[str, int]]:
+                     real_time_factor: float = 0.0, rt_priority: int = 0) -> tuple[int, dict[str, int]]:
     """Start the five processes; return (plant exit code, every exit code)."""
     env = child_env(domain_id)
     procs: dict[str, subprocess.Popen] = {}
@@ -155,10 +176,12 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
     try:
         for role in ROLES:
             logs[role] = open(log_dir / f"{role}.log", "w")
+            # real time: the loop's nodes at SCHED_FIFO; the recorder stays time-shared (KEEP_ALL buffers it)
+            prio = rt_priority if real_time_factor and role != "recorder" else 0
             procs[role] = subprocess.Popen(node_command(role, setup, real_time_factor=real_time_factor), env=env,
                                            stdout=logs[role],
                                            stderr=subprocess.STDOUT, start_new_session=True,
-                                           preexec_fn=_die_with_parent)
+                                           preexec_fn=functools.partial(_child_setup, prio))
         deadline = time.monotonic() + timeout_s
         plant_rc = None
         while plant_rc is None:
@@ -236,6 +259,8 @@ def cmd_launch(args: Any) -> int:
         from f18_sil.core.preflight import check_reference
 
         check_reference(scen.config)  # condition (14) along the whole reference, before any node starts
+        if not 0 <= args.rt_priority <= 99:
+            raise sc.ScenarioError(f"--rt-priority = {args.rt_priority} is out of range; allowed: 0 (off) .. 99")
         if args.domain_id is not None and args.domain_id not in DOMAIN_IDS:
             raise sc.ScenarioError(f"--domain-id = {args.domain_id} is out of range; allowed: 1..101")
         setup = prepare_run(scen, Path(args.bag_dir), compression=args.compression,
@@ -249,6 +274,13 @@ def cmd_launch(args: Any) -> int:
     except sc.ScenarioError as exc:
         print(f"f18-sil launch: {exc}", file=sys.stderr)
         return 2
+    rt_priority = 0
+    if args.real_time:
+        rt_priority = args.rt_priority
+        why = rt_priority_allowed(rt_priority) if rt_priority else None
+        if why:
+            print(f"f18-sil launch: {why}: the nodes run time-shared (expect more missed deadlines)", file=sys.stderr)
+            rt_priority = 0
     if setup.manifest["engine"] == "fast":
         from f18_sil.core.fast import warm_up
 
@@ -266,7 +298,8 @@ def cmd_launch(args: Any) -> int:
                        str(args.real_time or 0.0)]
                 with open(setup.work_dir / "composed.log", "w") as log:
                     proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
-                                            start_new_session=True, preexec_fn=_die_with_parent)
+                                            start_new_session=True,
+                                            preexec_fn=functools.partial(_child_setup, rt_priority))
                     try:
                         plant_rc = proc.wait(timeout=args.timeout)
                     except subprocess.TimeoutExpired:
@@ -274,7 +307,7 @@ def cmd_launch(args: Any) -> int:
                 codes = {"composed": plant_rc}
             else:
                 plant_rc, codes = launch_processes(setup, domain, args.timeout, setup.work_dir / "logs",
-                                                   args.real_time or 0.0)
+                                                   args.real_time or 0.0, rt_priority)
     except sc.ScenarioError as exc:
         print(f"f18-sil launch: {exc}", file=sys.stderr)
         return 2

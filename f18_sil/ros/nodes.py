@@ -45,7 +45,7 @@ from f18_sil.core.closed_loop import check_envelope, check_state
 from f18_sil.core.errors import F18SilError
 from f18_sil.ros import interfaces as itf
 from f18_sil.ros import rosparams
-from f18_sil.ros.wire import BlockWire, SurfaceWire
+from f18_sil.ros.wire import BlockWire, OmegaWire, SurfaceWire
 from f18_sim.core.eom import Plant, body_yaw, euler_angles
 from f18_sim.core.stepper import PlantStepper
 
@@ -82,9 +82,11 @@ class F18Node(Node):
             raise sc.ScenarioError(f"engine = {self.engine!r} is out of range; allowed: one of {list(ENGINES)}")
 
         self._inputs: list[Any] = []
+        self.real_time = False  # the plant's run mode, from its RUNNING status: only then are stale samples skipped
         if self.role != "plant":
             self._ready_pub = self._pub("ready")
             self._ready_timer = self.create_timer(0.05, self._announce, clock=self.steady)
+            self.create_subscription(itf.TOPICS["run_status"][0], "run_status", self._on_run_status, itf.STATUS_QOS)
 
     def _pub(self, topic: str):  # type: ignore[no-untyped-def]
         typ, qos, _, _, _ = itf.TOPICS[topic]
@@ -96,6 +98,12 @@ class F18Node(Node):
         sub = self.create_subscription(typ, topic, cb, qos, raw=raw)
         self._inputs.append(sub)
         return sub
+
+    def _on_run_status(self, msg) -> None:  # type: ignore[no-untyped-def]
+        try:
+            self.real_time = json.loads(msg.data).get("mode") == "real_time"
+        except (ValueError, AttributeError):
+            pass
 
     def _announce(self) -> None:
         """Say ``ready`` once every input has matched its publisher (the plant starts on everybody's ready)."""
@@ -125,6 +133,7 @@ class PlantNode(F18Node):
         if not 1 <= self.max_held_steps <= 1_000_000:
             raise sc.ScenarioError(f"max_held_steps = {self.max_held_steps} is out of range; allowed: [1, 1000000]")
         self._last_cmd_k = {"inner": 0, "outer": 0}  # the step of the command in force (real time)
+        self.delay = self.cfg.rates.command_delay_steps  # plant steps from a state to its commands' application
         self.rt_factor = float(self.get_parameter("real_time_factor").value)
         if not (math.isfinite(self.rt_factor) and 0.0 <= self.rt_factor <= 100.0):
             raise sc.ScenarioError(f"real_time_factor = {self.rt_factor} is out of range; allowed: 0 (lockstep) "
@@ -153,13 +162,17 @@ class PlantNode(F18Node):
         for n in {1, self.n_inner, self.n_steps % self.n_inner} - {0}:
             self.state_wire.learn(n)
         self.surface_wire = SurfaceWire()
+        self.outer_state_wire = BlockWire("outer_state", labelled=True)
+        self.thrust_wire = BlockWire("thrust_rate_cmd", labelled=True)
+        self.outer_state_wire.learn(1)
+        self.thrust_wire.learn(1)
         self.pub_clock = self._pub("/clock")
         self.pub_state = self._pub("state")
         self.pub_outer_state = self._pub("outer_state")
         self.pub_odom = self._pub("odom")
         self.pub_status = self._pub("run_status")
         self._sub("surface_cmd", self._on_surface, raw=True)
-        self._sub("thrust_rate_cmd", self._on_thrust)
+        self._sub("thrust_rate_cmd", self._on_thrust, raw=True)
         self.ready_roles: set[str] = set()
         self.create_subscription(itf.TOPICS["ready"][0], "ready", self._on_ready, itf.STATUS_QOS)
         self._t_ready: float | None = None
@@ -186,6 +199,7 @@ class PlantNode(F18Node):
         need = {"reference", "outer", "inner"} | ({"recorder"} if record else set())
         ok = (need <= self.ready_roles and self.pub_state.get_subscription_count() >= 1 + record
               and self.pub_outer_state.get_subscription_count() >= 1 + record
+              and self.pub_odom.get_subscription_count() >= record  # odom's only reader is the recorder
               and self.pub_clock.get_subscription_count() >= 1  # the reference (or a relay: f18_sil.ros.faultproxy)
               and all(s.get_publisher_count() >= 1 for s in self._inputs))
         if not ok:
@@ -207,6 +221,8 @@ class PlantNode(F18Node):
                              + (f", real time x{self.rt_factor:g}" if self.rt_factor else ", lockstep"))
                 self._t0_wall = time.monotonic()
                 self._publish_step()
+                if self.rt_factor == 0.0:
+                    self._try_advance()  # with a command delay, the first steps need no command
             elif now - self._t_created > self.start_timeout_s:
                 need = {"reference", "outer", "inner", "recorder"} - self.ready_roles
                 self._finish("ABORTED", f"graph not connected within start_timeout_s = {self.start_timeout_s} s: "
@@ -215,9 +231,10 @@ class PlantNode(F18Node):
             return
         if now - self._t_last_progress > self.timeout_s:
             k = self.stepper.k
-            missing = [n for n, need, have in (("surface_cmd", k % self.n_inner == 0, k in self.delta_by_k),
-                                                ("thrust_rate_cmd", k % self.n_outer == 0, k in self.tdot_by_k))
-                       if need and not have]
+            i = k - self.delay  # the step whose commands step k applies
+            missing = [n if i == k else f"{n} of step {i}" for n, m, have in (("surface_cmd", self.n_inner, i in self.delta_by_k),
+                                                              ("thrust_rate_cmd", self.n_outer, i in self.tdot_by_k))
+                       if i >= 0 and i % m == 0 and not have]
             self._finish("ABORTED", f"step {k} (t = {k * self.dt_s:.3f} s): no {', '.join(missing)} within "
                                     f"lockstep_timeout_s = {self.timeout_s} s")
 
@@ -234,9 +251,10 @@ class PlantNode(F18Node):
         if self.rt_factor == 0.0:
             self._try_advance()
 
-    def _on_thrust(self, msg) -> None:  # type: ignore[no-untyped-def]
-        k = int(msg.data[1])
-        self.tdot_by_k[k] = float(msg.data[2])
+    def _on_thrust(self, raw: bytes) -> None:
+        row = self.thrust_wire.read(raw)[0]
+        k = int(row[1])
+        self.tdot_by_k[k] = float(row[2])
         self.stats.arrived("outer", k, time.monotonic())
         self._t_last_progress = time.monotonic()
         if self.rt_factor == 0.0:
@@ -262,10 +280,11 @@ class PlantNode(F18Node):
             if now < due:
                 return
             self.stats.step_late(now - due)
+            i = k - self.delay  # the step whose commands step k applies
             for loop, n, store in (("inner", self.n_inner, self.delta_by_k), ("outer", self.n_outer, self.tdot_by_k)):
-                if k % n == 0:
-                    self.stats.deadline(loop, k in store)
-                    ready = [j for j in store if j <= k]
+                if i >= 0 and i % n == 0:
+                    self.stats.deadline(loop, i in store)
+                    ready = [j for j in store if j <= i]
                     if ready:
                         self._last_cmd_k[loop] = max(ready)
                         value = store[max(ready)]
@@ -275,7 +294,7 @@ class PlantNode(F18Node):
                             self.thrust_rate = value
                     for j in ready:
                         del store[j]
-                    held = k - self._last_cmd_k[loop]
+                    held = i - self._last_cmd_k[loop]
                     if held > self.max_held_steps:
                         topic = "surface_cmd" if loop == "inner" else "thrust_rate_cmd"
                         self._finish("ABORTED", f"step {k} (t = {k * self.dt_s:.3f} s): {topic} stale: the command "
@@ -301,14 +320,17 @@ class PlantNode(F18Node):
     def _try_advance(self) -> None:
         while self.started and self.end_state is None:
             k = self.stepper.k
-            if k % self.n_inner == 0 and k not in self.delta_by_k:
+            i = k - self.delay  # the commands of step i act from step k (MultirateLoop's delay line)
+            inner_due = i >= 0 and i % self.n_inner == 0
+            outer_due = i >= 0 and i % self.n_outer == 0
+            if inner_due and i not in self.delta_by_k:
                 return
-            if k % self.n_outer == 0 and k not in self.tdot_by_k:
+            if outer_due and i not in self.tdot_by_k:
                 return
-            if k % self.n_inner == 0:
-                self.delta = self.delta_by_k.pop(k)
-            if k % self.n_outer == 0:
-                self.thrust_rate = self.tdot_by_k.pop(k)
+            if inner_due:
+                self.delta = self.delta_by_k.pop(i)
+            if outer_due:
+                self.thrust_rate = self.tdot_by_k.pop(i)
             self._t_last_progress = time.monotonic()
             if not self._step(k):
                 return
@@ -349,19 +371,20 @@ class PlantNode(F18Node):
         return self._publish_ticks()
 
     def _publish_ticks(self) -> bool:
-        """At inner steps (and the last) the state block; at outer steps (and the last) /clock, the outer state
-        row and odom. /clock goes first, so that the reference computes while the controllers do."""
+        """At inner steps (and the last) the state block; at outer steps (and the last) the outer state row,
+        /clock and odom. The longest chain goes first: outer_state (outer, then inner), then state (inner), then
+        /clock (the reference, which runs a period ahead) and odom (tools)."""
         k = self.stepper.k
         t_ns = k * self.dt_ns
         last = k >= self.n_steps
         outer_tick = k % self.n_outer == 0 or last
+        if k % self.n_inner == 0 or last:
+            if k % self.n_outer == 0:
+                self.pub_outer_state.publish(self.outer_state_wire.encode(self._rows[self._n_rows - 1]))
+            self.pub_state.publish(self.state_wire.encode(self._rows[:self._n_rows]))
+            self._n_rows = 0
         if outer_tick:
             self.pub_clock.publish(itf.clock_msg(t_ns))
-        if k % self.n_inner == 0 or last:
-            self.pub_state.publish(self.state_wire.encode(self._rows[:self._n_rows]))
-            if k % self.n_outer == 0:
-                self.pub_outer_state.publish(itf.labelled_array("outer_state", self._rows[self._n_rows - 1]))
-            self._n_rows = 0
         now = time.monotonic()
         if k % self.n_inner == 0:
             self.stats.sent("inner", k, now)
@@ -518,17 +541,22 @@ class OuterNode(F18Node):
         self.use_design_accel = self.cfg.accel_source == "design"
         self.pub_omega = self._pub("omega_v_cmd")
         self.pub_thrust = self._pub("thrust_rate_cmd")
-        self._sub("outer_state", self._on_state)
+        self.omega_wire = OmegaWire()
+        self.thrust_wire = BlockWire("thrust_rate_cmd", labelled=True)
+        self.outer_state_wire = BlockWire("outer_state", labelled=True)
+        self.thrust_wire.learn(1)
+        self.outer_state_wire.learn(1)
+        self._sub("outer_state", self._on_state, raw=True)
         self._sub("reference", self._on_reference)
         self.states: dict[int, np.ndarray] = {}
         self.refs: dict[int, Any] = {}
         self.next_k = 0
 
-    def _on_state(self, msg) -> None:  # type: ignore[no-untyped-def]
-        row = itf.rows_of(msg)[-1]
+    def _on_state(self, raw: bytes) -> None:
+        row = self.outer_state_wire.read(raw)[-1]
         k = int(row[1])
         if k % self.n_outer == 0 and k >= self.next_k:
-            self.states[k] = row
+            self.states[k] = row.copy()
             self._run()
 
     def _on_reference(self, msg) -> None:  # type: ignore[no-untyped-def]
@@ -552,8 +580,8 @@ class OuterNode(F18Node):
                 self.get_logger().error(f"outer law failed at step {k}: {exc}")
                 return
             t_ns = k * self.dt_ns
-            self.pub_omega.publish(itf.vector3_msg(t_ns, out.u_c[1:]))
-            self.pub_thrust.publish(itf.labelled_array("thrust_rate_cmd", [k * self.dt_s, k, out.u_c[0], *out.s1]))
+            self.pub_omega.publish(self.omega_wire.encode(t_ns, out.u_c[1:]))
+            self.pub_thrust.publish(self.thrust_wire.encode(np.array([k * self.dt_s, k, out.u_c[0], *out.s1])))
             k += self.n_outer
             self.next_k = k
 
@@ -582,7 +610,8 @@ class InnerNode(F18Node):
             self.state_wire.learn(n)
         self.surface_wire = SurfaceWire()
         self._sub("state", self._on_state, raw=True)
-        self._sub("omega_v_cmd", self._on_omega)
+        self.omega_wire = OmegaWire()
+        self._sub("omega_v_cmd", self._on_omega, raw=True)
         self.states: dict[int, np.ndarray] = {}
         self.omegas: dict[int, np.ndarray] = {}
         self.next_k = 0
@@ -594,10 +623,14 @@ class InnerNode(F18Node):
             self.states[k] = row[2:15].copy()
             self._run()
 
-    def _on_omega(self, msg) -> None:  # type: ignore[no-untyped-def]
-        k = itf.from_time_msg(msg.header.stamp) // self.dt_ns
+    def _on_omega(self, raw: bytes) -> None:
+        got = self.omega_wire.decode(raw)
+        if got is None:  # not in the layout the outer node writes: rclpy's deserializer reads it
+            msg = deserialize_message(raw, itf.TOPICS["omega_v_cmd"][0])
+            got = itf.from_time_msg(msg.header.stamp), (msg.vector.x, msg.vector.y, msg.vector.z)
+        k = got[0] // self.dt_ns
         if k >= self.next_k:
-            self.omegas[k] = np.array([msg.vector.x, msg.vector.y, msg.vector.z])
+            self.omegas[k] = np.array(got[1], dtype=float)
             self._run()
 
     def _run(self) -> None:
@@ -616,9 +649,10 @@ class InnerNode(F18Node):
 
 
 def _skip_to_newest(node: Any, states: dict[int, Any], extra: dict[int, Any]) -> None:
-    """A controller behind the plant (real time only: in lockstep at most one state is pending) drops the stale
-    samples and computes on the newest one, as a real loop that overran would; the plant holds its last command."""
-    if len(states) > 1:
+    """A controller behind the plant in real time drops the stale samples and computes on the newest one, as a real
+    loop that overran would; the plant holds its last command. In lockstep every sample is answered (with a command
+    delay the plant runs ahead, so several states can be pending there)."""
+    if node.real_time and len(states) > 1:
         newest = max(states)
         for k in [k for k in states if k < newest]:
             del states[k]

@@ -87,7 +87,9 @@ def descriptor(name: str, spec: tuple) -> ParameterDescriptor:
     typ, check, default = spec
     head = name.split(".")[0]
     d = ParameterDescriptor(description=f"{_MEANING.get(head, head)}: scenario key '{name}' (docs/SCENARIOS.md)")
-    if typ is sc._NUM and isinstance(check, tuple) and callable(check[0]):
+    if typ is int and isinstance(check, tuple) and callable(check[0]):
+        d.additional_constraints = f"an integer in {check[1]}"
+    elif typ is sc._NUM and isinstance(check, tuple) and callable(check[0]):
         d.additional_constraints = f"range {check[1]}; nan = not set" if default is None else f"range {check[1]}"
         lo_hi = check[1][1:-1].split(", ")
         try:

@@ -28,6 +28,7 @@ from collections.abc import Iterator
 
 import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message
+from geometry_msgs.msg import Vector3Stamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -90,24 +91,25 @@ def _zero_padding(cdr: bytes, spans: list[tuple[int, int]], first: int, last: in
     return bytes(out)
 
 
-class SurfaceWire:
-    """``surface_cmd`` (sensor_msgs/JointState: stamp, frame base_link_frd, the three surface names, three
-    positions, no velocity or effort)."""
+class StampedWire:
+    """A message with a header stamp and three float64 values in a fixed layout, built by ``make(t_ns, values)``:
+    ``surface_cmd`` (sensor_msgs/JointState: frame base_link_frd, the three surface names, three positions, no
+    velocity or effort) and ``omega_v_cmd`` (geometry_msgs/Vector3Stamped)."""
 
-    def __init__(self) -> None:
+    def __init__(self, make, typ: type, name: str) -> None:  # type: ignore[no-untyped-def]
         probe = (1.0e-3 * math.pi, 2.0e-3 * math.e, 3.0e-3 * math.sqrt(2.0))
-        t = serialize_message(itf.surface_msg(123_456_789_012, probe))
+        t = serialize_message(make(123_456_789_012, probe))
         off = t.find(struct.pack("<3d", *probe))
         if off < 0 or struct.unpack_from("<iI", t, 4) != (123, 456_789_012) or t.find(t[off:off + 24], off + 1) >= 0:
-            raise RuntimeError("surface_cmd: cannot locate the stamp and positions in the CDR template")
-        self.end, spans = significant(t, JointState)
+            raise RuntimeError(f"{name}: cannot locate the stamp and values in the CDR template")
+        self.end, spans = significant(t, typ)
         if self.end % 4:
-            raise RuntimeError(f"surface_cmd: a content of {self.end} bytes would need CDR end padding")
-        # what a typed publish puts on the wire: the content alone (rclpy's serialize_message appends more, and
+            raise RuntimeError(f"{name}: a content of {self.end} bytes would need CDR end padding")
+        # what a typed publish puts on the wire: the content alone (rclpy's serialize_message may append more, and
         # readers such as rosbags refuse a message longer than its content)
         self.size = self.end
         self.pos_offset = off
-        # the fixed spans: everything significant except the stamp [4, 12) and the positions [off, off + 24)
+        # the fixed spans: everything significant except the stamp [4, 12) and the values [off, off + 24)
         self.fixed = [(s, e) for s, e in _cut(spans, [(4, 12), (off, off + 24)])]
         self.fixed_bytes = [t[s:e] for s, e in self.fixed]
         z = _zero_padding(t, spans, 0, self.end)
@@ -115,20 +117,30 @@ class SurfaceWire:
         self._pack = struct.Struct(f"<4siI{len(mid)}s3d{len(tail)}s").pack
         self._head, self._mid, self._tail = z[:4], mid, tail
 
-    def encode(self, t_ns: int, delta_rad) -> bytes:  # type: ignore[no-untyped-def]
+    def encode(self, t_ns: int, values) -> bytes:  # type: ignore[no-untyped-def]
         sec, nsec = divmod(t_ns, 1_000_000_000)
-        return self._pack(self._head, sec, nsec, self._mid, float(delta_rad[0]), float(delta_rad[1]),
-                          float(delta_rad[2]), self._tail)
+        return self._pack(self._head, sec, nsec, self._mid, float(values[0]), float(values[1]), float(values[2]),
+                          self._tail)
 
     def decode(self, raw: bytes) -> tuple[int, tuple[float, float, float]] | None:
-        """(t_ns, positions) of a message in exactly the template's layout, else None."""
-        if len(raw) < self.end:
+        """(t_ns, values) of a message in exactly the template's layout and size (as a typed publish puts it on
+        the wire), else None. The size must match: a longer message with the same beginning (a JointState starts
+        like a Vector3Stamped) is another message."""
+        if len(raw) != self.end:
             return None
         for (s, e), b in zip(self.fixed, self.fixed_bytes):
             if raw[s:e] != b:
                 return None
         sec, nsec = struct.unpack_from("<iI", raw, 4)
         return sec * 1_000_000_000 + nsec, struct.unpack_from("<3d", raw, self.pos_offset)
+
+
+def SurfaceWire() -> StampedWire:  # noqa: N802 - a codec, named as one
+    return StampedWire(itf.surface_msg, JointState, "surface_cmd")
+
+
+def OmegaWire() -> StampedWire:  # noqa: N802
+    return StampedWire(itf.vector3_msg, Vector3Stamped, "omega_v_cmd")
 
 
 def _cut(spans: list[tuple[int, int]], holes: list[tuple[int, int]]) -> list[tuple[int, int]]:
@@ -156,8 +168,10 @@ class BlockWire:
     :func:`f18_sil.ros.interfaces.block_array`). The float64 data ends the message, so a block of n rows is a fixed
     prefix followed by the rows' bytes; each row count's prefix is learnt on first use."""
 
-    def __init__(self, kind: str) -> None:
+    def __init__(self, kind: str, labelled: bool = False) -> None:
+        """``labelled``: the one-dimensional layout of :func:`f18_sil.ros.interfaces.labelled_array` (one row)."""
         self.kind = kind
+        self.labelled = labelled
         self.m = len(itf.LABELS[kind])
         self._by_rows: dict[int, tuple[bytes, list[tuple[int, int]], list[bytes]]] = {}
         self._rows_by_size: dict[int, int] = {}
@@ -166,8 +180,10 @@ class BlockWire:
         """Learn the layout of blocks of ``n`` rows (once per n; a few ms)."""
         if n in self._by_rows:
             return
+        if self.labelled and n != 1:
+            raise ValueError(f"{self.kind}: a labelled array holds one row, not {n}")
         probe = np.arange(n * self.m, dtype=float).reshape(n, self.m) + 0.5
-        t = serialize_message(itf.block_array(self.kind, probe))
+        t = serialize_message(self._message(probe))
         body = probe.astype("<f8").tobytes()
         p = len(t) - len(body)
         if not t.endswith(body):
@@ -178,10 +194,16 @@ class BlockWire:
         self._by_rows[n] = (_zero_padding(t, spans, 0, p), spans, [t[s:e] for s, e in spans])
         self._rows_by_size[len(t)] = n
 
+    def _message(self, rows: np.ndarray) -> Float64MultiArray:
+        return itf.labelled_array(self.kind, list(rows[0])) if self.labelled else itf.block_array(self.kind, rows)
+
     def encode(self, rows: np.ndarray) -> bytes:
+        rows = np.asarray(rows, dtype=float)
+        if rows.ndim == 1:
+            rows = rows.reshape(1, -1)
         n = rows.shape[0]
-        if not _LITTLE or rows.ndim != 2 or rows.shape[1] != self.m or n == 0:
-            return serialize_message(itf.block_array(self.kind, rows))
+        if not _LITTLE or rows.shape[1] != self.m or n == 0 or (self.labelled and n != 1):
+            return serialize_message(self._message(rows))
         if n not in self._by_rows:
             self.learn(n)
         return self._by_rows[n][0] + np.ascontiguousarray(rows, dtype=float).tobytes()
@@ -203,6 +225,6 @@ class BlockWire:
         rows = self.decode(raw)
         if rows is None:
             rows = itf.rows_of(deserialize_message(raw, Float64MultiArray))
-            if rows.shape[1] == self.m and rows.shape[0] > 0:
+            if rows.shape[1] == self.m and (rows.shape[0] == 1 if self.labelled else rows.shape[0] > 0):
                 self.learn(rows.shape[0])
         return rows

@@ -44,6 +44,8 @@ def _assert_same(fast, ref) -> None:
     ("paper-fc1-helix", ["duration_s=11", "rates.plant_hz=2000", "rates.inner_hz=1000", "rates.outer_hz=100"]),
     # the actuator model and both anti-windups: limits, a 20 ms lag, conditional outer integration
     ("paper-fc2-turn", ["duration_s=12", "actuators.limits=true", "actuators.lag_s=0.02", "outer.anti_windup=true"]),
+    # a command delay of 3 plant steps (not a multiple of the inner period), early maneuver
+    ("paper-fc1-helix", ["duration_s=4", "maneuver.t_start_s=1", "rates.command_delay_steps=3"]),
 ])
 def test_fast_kernel_matches_reference(preset, overrides):
     fast, ref = _both(preset, overrides)

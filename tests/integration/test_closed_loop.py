@@ -63,3 +63,35 @@ def test_bad_mode_combinations_are_refused():
     s = sc.load("paper-fc1-turn", ["outer.accel_source=measured"], "continuous")
     with pytest.raises(ParameterError, match="accel_source"):
         simulate(s.config, s.mode)
+
+
+def test_command_delay_is_a_pure_delay_of_the_held_commands():
+    """rates.command_delay_steps = d: the deflection and thrust rate applied over [k, k + 1] are those computed at
+    step k - d (trim before). Checked step by step on MultirateLoop against its own computed commands."""
+    from f18_sil.core.closed_loop import MultirateLoop
+
+    d = 3
+    cfg = sc.load("paper-fc1-turn", ["duration_s=2", "maneuver.t_start_s=0.5",
+                                     f"rates.command_delay_steps={d}"]).config
+    loop = MultirateLoop(cfg)
+    computed, applied = [], []
+    for _ in range(2000):
+        loop.controls()
+        computed.append((loop.delta.copy(), loop.thrust_rate))
+        applied.append((loop.delta_applied.copy(), loop.thrust_rate_applied))
+        loop.step()
+    for k, (delta, tdot) in enumerate(applied):
+        want = computed[k - d] if k >= d else (np.zeros(3), 0.0)
+        assert np.array_equal(delta, want[0]) and tdot == want[1], k
+    assert np.max(np.abs([c[0] for c in computed])) > 1e-4  # the maneuver moved the surfaces
+
+
+def test_command_delay_is_validated():
+    for bad in ("-1", "1.5", "true", "1001"):
+        with pytest.raises(sc.ScenarioError, match="rates.command_delay_steps"):
+            sc.load("paper-fc1-turn", [f"rates.command_delay_steps={bad}"])
+    from f18_sil.core.errors import ParameterError
+
+    s = sc.load("paper-fc1-turn", ["rates.command_delay_steps=1"], "continuous")
+    with pytest.raises(ParameterError, match="rates.command_delay_steps"):
+        simulate(s.config, s.mode)

@@ -223,3 +223,21 @@ def test_bag_opens_with_the_independent_rosbags_library(composed):
     # the last block's last row (its layout: samples x fields) is the final state
     rows, cols = (d.size for d in last_state.layout.dim)
     np.testing.assert_array_equal(np.asarray(last_state.data).reshape(rows, cols)[-1, 2:15], composed["core"].x[-1])
+
+
+def test_lockstep_graph_with_a_command_delay_equals_core(tmp_path):
+    """rates.command_delay_steps = 3 (the plant applies each command 3 steps after its state): the graph, where
+    the plant runs ahead of the controllers, equals the core's delay line bit for bit, and so do the bag's
+    applied deflections (read_bag shifts surface_cmd by the manifest's delay)."""
+    scen = sc.load("paper-fc1-turn", ["duration_s=3", "maneuver.t_start_s=0.5", "rates.command_delay_steps=3"]
+                   + SETTING)
+    setup = prepare_run(scen, tmp_path, run_id="delay3")
+    with domain_lease() as domain:
+        state, reason, _ = run_composed(setup.manifest, setup.params_file, domain_id=domain)
+    assert state == "COMPLETED", reason
+    s, core = read_bag(setup.bag_dir).series, simulate(scen.config, "multirate")
+    np.testing.assert_allclose(s["x"], core.x, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(s["delta_rad"], core.delta_rad, rtol=0, atol=1e-12)
+    undelayed = simulate(sc.load("paper-fc1-turn", ["duration_s=3", "maneuver.t_start_s=0.5"] + SETTING).config,
+                         "multirate")
+    assert np.max(np.abs(undelayed.x[:, 10] - core.x[:, 10])) > 1e-6  # the delay changed the run

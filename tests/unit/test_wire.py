@@ -15,12 +15,23 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from f18_sil.ros import interfaces as itf  # noqa: E402
-from f18_sil.ros.wire import BlockWire, SurfaceWire  # noqa: E402
+from geometry_msgs.msg import Vector3Stamped  # noqa: E402
+
+from f18_sil.ros.wire import BlockWire, OmegaWire, SurfaceWire  # noqa: E402
 
 SURFACE = SurfaceWire()
+OMEGA = OmegaWire()
 STATE = BlockWire("state")
 for _n in (1, 2, 3):
     STATE.learn(_n)
+
+def on_wire(msg, typ, wire):
+    """The bytes a typed publish sends: rclpy's serialize_message may append bytes past the content, which the
+    wire does not carry (and which deserialize_message does not read: checked)."""
+    raw = serialize_message(msg)[:wire.end]
+    assert deserialize_message(raw, typ) == msg
+    return raw
+
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 stamps = st.integers(min_value=0, max_value=2**31 * 10**9 - 1)
@@ -31,7 +42,29 @@ stamps = st.integers(min_value=0, max_value=2**31 * 10**9 - 1)
 def test_surface_both_directions_equal_rclpy(t_ns, delta):
     msg = itf.surface_msg(t_ns, delta)
     assert deserialize_message(SURFACE.encode(t_ns, delta), JointState) == msg
-    assert SURFACE.decode(serialize_message(msg)) == (t_ns, delta)
+    assert SURFACE.decode(on_wire(msg, JointState, SURFACE)) == (t_ns, delta)
+
+
+@settings(max_examples=100, deadline=None)
+@given(stamps, st.tuples(finite, finite, finite))
+def test_omega_both_directions_equal_rclpy(t_ns, omega):
+    msg = itf.vector3_msg(t_ns, omega)
+    assert deserialize_message(OMEGA.encode(t_ns, omega), Vector3Stamped) == msg
+    assert OMEGA.decode(on_wire(msg, Vector3Stamped, OMEGA)) == (t_ns, omega)
+    # a JointState begins like a Vector3Stamped (header first): it must not be read as one, nor the reverse
+    assert SURFACE.decode(OMEGA.encode(t_ns, omega)) is None and OMEGA.decode(SURFACE.encode(t_ns, omega)) is None
+
+
+@pytest.mark.parametrize("kind", ["outer_state", "thrust_rate_cmd"])
+def test_labelled_arrays_both_directions_equal_rclpy(kind):
+    wire = BlockWire(kind, labelled=True)
+    row = np.linspace(-3.0, 7.0, len(itf.LABELS[kind]))
+    msg = itf.labelled_array(kind, list(row))
+    assert wire.decode(serialize_message(msg)) is None  # not learnt yet
+    np.testing.assert_array_equal(wire.read(serialize_message(msg))[0], row)
+    assert deserialize_message(wire.encode(row), Float64MultiArray) == msg
+    np.testing.assert_array_equal(wire.decode(serialize_message(msg))[0], row)
+    assert STATE.decode(serialize_message(msg)) is None  # a labelled array is not a block
 
 
 def test_surface_keeps_nan_and_inf_bits():
@@ -51,6 +84,7 @@ def test_surface_other_layouts_are_refused(change):
     else:
         msg.position = [0.1, 0.2, 0.3, 0.4]
     assert SURFACE.decode(serialize_message(msg)) is None
+    assert SURFACE.decode(serialize_message(msg)[:SURFACE.end]) is None
 
 
 @settings(max_examples=100, deadline=None)
@@ -77,21 +111,27 @@ def test_block_other_layouts_are_refused_and_read_falls_back():
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.sampled_from(["surface", "state"]), st.data())
+@given(st.sampled_from(["surface", "omega", "state"]), st.data())
 def test_a_corrupted_message_is_never_misread(kind, data):
     """Flip bytes of a valid message: the codec returns None, or exactly what rclpy's deserializer reads."""
     if kind == "surface":
-        raw = bytearray(serialize_message(itf.surface_msg(6_000_000, (0.25, -0.5, 0.125))))
+        raw = bytearray(SURFACE.encode(6_000_000, (0.25, -0.5, 0.125)))
+    elif kind == "omega":
+        raw = bytearray(OMEGA.encode(6_000_000, (0.25, -0.5, 0.125)))
     else:
         raw = bytearray(serialize_message(itf.block_array("state", np.linspace(0, 1, 36).reshape(2, 18))))
     for _ in range(data.draw(st.integers(min_value=1, max_value=3))):
         i = data.draw(st.integers(min_value=0, max_value=len(raw) - 1))
         raw[i] ^= data.draw(st.integers(min_value=1, max_value=255))
     raw = bytes(raw)
-    got = SURFACE.decode(raw) if kind == "surface" else STATE.decode(raw)
+    got = {"surface": SURFACE, "omega": OMEGA, "state": STATE}[kind].decode(raw)
     if got is None:
         return
-    if kind == "surface":
+    if kind == "omega":
+        msg = deserialize_message(raw, Vector3Stamped)
+        assert got == (itf.from_time_msg(msg.header.stamp), (msg.vector.x, msg.vector.y, msg.vector.z))
+        assert msg.header.frame_id == itf.FRAME_FRD
+    elif kind == "surface":
         msg = deserialize_message(raw, JointState)
         assert got == (itf.from_time_msg(msg.header.stamp), tuple(msg.position))
         assert list(msg.name) == list(itf.SURFACE_NAMES) and msg.header.frame_id == itf.FRAME_FRD
