@@ -146,21 +146,17 @@ def stop(proc: subprocess.Popen, budget_s: float = 5.0) -> int:
     return proc.wait()
 
 
-def _child_setup(rt_priority: int = 0) -> None:
-    """preexec_fn: die with the launcher; with ``rt_priority``, run at that SCHED_FIFO priority (threads the node
-    creates inherit it)."""
-    _die_with_parent()
-    if rt_priority:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
+def _fifo(priority: int) -> None:
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
 
 
 def rt_priority_allowed(priority: int) -> str | None:
-    """None if this process may start children at SCHED_FIFO ``priority``, else why not (no CAP_SYS_NICE, no
+    """None if a child of this process may run at SCHED_FIFO ``priority``, else why not (no CAP_SYS_NICE, no
     RLIMIT_RTPRIO, or no SCHED_FIFO on this OS)."""
     if not hasattr(os, "SCHED_FIFO"):
         return "this OS has no SCHED_FIFO"
     try:
-        subprocess.run(["true"], preexec_fn=functools.partial(_child_setup, priority), check=True, timeout=10)
+        subprocess.run(["true"], preexec_fn=functools.partial(_fifo, priority), check=True, timeout=10)
     except (subprocess.SubprocessError, OSError) as exc:
         return f"SCHED_FIFO priority {priority} refused ({exc})"
     return None
@@ -176,12 +172,13 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
     try:
         for role in ROLES:
             logs[role] = open(log_dir / f"{role}.log", "w")
-            # real time: the loop's nodes at SCHED_FIFO; the recorder stays time-shared (KEEP_ALL buffers it)
+            # real time: the loop's nodes go to SCHED_FIFO once started (f18_sil.ros.run.raise_priority); the
+            # recorder stays time-shared (KEEP_ALL buffers it)
             prio = rt_priority if real_time_factor and role != "recorder" else 0
-            procs[role] = subprocess.Popen(node_command(role, setup, real_time_factor=real_time_factor), env=env,
-                                           stdout=logs[role],
+            procs[role] = subprocess.Popen(node_command(role, setup, real_time_factor=real_time_factor),
+                                           env=dict(env, F18_RT_PRIORITY=str(prio)), stdout=logs[role],
                                            stderr=subprocess.STDOUT, start_new_session=True,
-                                           preexec_fn=functools.partial(_child_setup, prio))
+                                           preexec_fn=_die_with_parent)
         deadline = time.monotonic() + timeout_s
         plant_rc = None
         while plant_rc is None:
@@ -297,9 +294,9 @@ def cmd_launch(args: Any) -> int:
                 cmd = [sys.executable, "-m", "f18_sil.ros.composed", str(setup.manifest_file), str(setup.params_file),
                        str(args.real_time or 0.0)]
                 with open(setup.work_dir / "composed.log", "w") as log:
-                    proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
-                                            start_new_session=True,
-                                            preexec_fn=functools.partial(_child_setup, rt_priority))
+                    proc = subprocess.Popen(cmd, env=dict(env, F18_RT_PRIORITY=str(rt_priority)), stdout=log,
+                                            stderr=subprocess.STDOUT, start_new_session=True,
+                                            preexec_fn=_die_with_parent)
                     try:
                         plant_rc = proc.wait(timeout=args.timeout)
                     except subprocess.TimeoutExpired:

@@ -6,7 +6,8 @@ the last row being x(k). At every outer step it publishes ``/clock`` and ``odom`
 period ahead: on ``/clock(k)`` it publishes the ``reference`` block of the next outer period (at k = 0 the first two),
 so the outer law never waits for it. At outer steps the outer law answers ``state(k)`` + the reference row k with
 ``omega_v_cmd(k)`` and ``thrust_rate_cmd(k)``; at inner steps the inner law answers ``state(k)`` (+ ``omega_v_cmd(k)``
-at outer steps) with ``surface_cmd(k)``. The plant advances from k only when the commands stamped k have arrived,
+at outer steps) with ``surface_cmd(k)``. The plant advances from k only when the commands stamped k have arrived
+(stamped k - d with a command delay of d = ``rates.command_delay_steps`` plant steps: the core's delay line),
 so the inner loop always uses the outer sample of the same step k (as the core's ``multirate`` run does), and the
 run is bit-identical to it. Controllers are driven by the state messages (the step index is in the message), never
 by sim-time timers. The bag still holds every plant step (the blocks), at a fraction of the messages.

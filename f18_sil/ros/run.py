@@ -78,6 +78,25 @@ def init_keeping_context(argv: list[str]) -> None:
     signal.signal(signal.SIGTERM, _interrupt)
 
 
+def raise_priority() -> int:
+    """Real time: move every thread of this process (the executor's and the DDS threads) to SCHED_FIFO at the
+    priority in ``F18_RT_PRIORITY`` (set by the launcher; 0 or unset: stay time-shared). Called once the nodes are
+    built, so that imports and start-up never run at real-time priority (the kernel throttles a FIFO task that
+    keeps the CPU). Returns the priority in force."""
+    import os
+
+    prio = int(os.environ.get("F18_RT_PRIORITY", "0") or 0)
+    if not prio or not hasattr(os, "SCHED_FIFO"):
+        return 0
+    try:
+        for tid in os.listdir("/proc/self/task"):
+            os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(prio))
+    except (OSError, ValueError) as exc:
+        print(f"real-time priority {prio} refused: {exc}; running time-shared", file=sys.stderr, flush=True)
+        return 0
+    return prio
+
+
 def node_main(role: str, argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
     init_keeping_context(argv)
@@ -87,6 +106,7 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
         node = NODE_CLASSES[role]()
         executor = EventsExecutor()
         executor.add_node(node)
+        raise_priority()
         if isinstance(node, PlantNode):
             _spin_until(executor, lambda: node.end_state is not None, plant=node)
             # let the readers (the recorder above all) acknowledge the last messages; one budget for all, short
@@ -218,6 +238,7 @@ def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "
                                                                             True)])
         for n in nodes.values():
             executor.add_node(n)
+        raise_priority()
         plant = nodes["plant"]
         rec = nodes.get("recorder")
         _spin_until(executor, lambda: (plant.end_state is not None and (rec is None or rec.complete()))

@@ -1,9 +1,9 @@
-"""The serialized (CDR) form of the inner loop's two messages, ``surface_cmd`` and ``state``, written and read
-without rclpy message objects.
+"""The serialized (CDR) form of the control loops' five messages, written and read without rclpy message objects:
+``state`` and ``surface_cmd`` (500 Hz), ``outer_state``, ``omega_v_cmd`` and ``thrust_rate_cmd`` (50 Hz).
 
-Per inner step the graph moves these two messages, and rclpy's conversions (a Python message object into a C
-struct into CDR on publish; CDR into a C struct into Python objects on take) cost more than both control laws
-(measured here: 18 us to build and serialize a JointState, 19 us to take one; about 2 us each way here).
+rclpy's conversions (a Python message object into a C struct into CDR on publish; CDR into a C struct into Python
+objects on take) cost more than both control laws: measured here, 18 us to build and serialize a JointState and
+19 us to take one, against 0.3 us and 1.4 us with these codecs (a 2-row state block: 0.6 us and 2 us).
 
 Nothing about the layout is written by hand. Each codec serializes a template message with rclpy's own serializer
 and learns from the deserializer which bytes matter:
@@ -12,8 +12,9 @@ and learns from the deserializer which bytes matter:
   differ. A byte is padding when changing it leaves the deserialized message unchanged.
 The variable fields (the stamp, the three positions, the rows) are found by serializing probe values. Encoding
 writes new values into the template (padding zeroed). Decoding checks every other significant byte against the
-template (same frame, names, labels, sizes) and returns None for anything else, so that the caller falls back to
-rclpy's deserializer: the fast path never misreads a message it did not expect. tests/unit/test_wire.py compares
+template (same frame, names, labels, sizes, and the exact length a typed publish puts on the wire) and returns None
+for anything else, so that the caller falls back to rclpy's deserializer: the fast path never misreads a message it
+did not expect (a JointState begins like a Vector3Stamped, for one). tests/unit/test_wire.py compares
 both directions with ``serialize_message`` / ``deserialize_message``.
 """
 

@@ -241,3 +241,11 @@ def test_lockstep_graph_with_a_command_delay_equals_core(tmp_path):
     undelayed = simulate(sc.load("paper-fc1-turn", ["duration_s=3", "maneuver.t_start_s=0.5"] + SETTING).config,
                          "multirate")
     assert np.max(np.abs(undelayed.x[:, 10] - core.x[:, 10])) > 1e-6  # the delay changed the run
+
+
+def test_bad_rt_priority_is_refused_before_anything_starts(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--real-time",
+                        "--rt-priority", "100", "--bag-dir", str(tmp_path)], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 2 and "--rt-priority = 100 is out of range" in r.stderr
+    assert list(tmp_path.iterdir()) == []
