@@ -265,6 +265,53 @@ def _command_ok(delta, tdot, env):
     return max(abs(delta[0]), abs(delta[1]), abs(delta[2])) <= env[5]
 
 
+@register_jitable
+def _inner_update(x, t, t_outer, foh, wv, wv_prev, slope, z_filt, tau, alpha_filter, xi, eta, delta_sent, limited,
+                  ig, l_gain, mu, B0_inv, V0_inner, c_inner, f_omega_nominal, dt_inner, lag_alpha, lim_on,
+                  anti_windup, lim_lo, lim_hi, lim_step, w_cmd, w_dot, delta, xi_dot, eta_dot):
+    """InnerStepper.update: the rate transition, the law, the lag, the limits and anti-windup; ``delta`` gets the
+    command, and z_filt, xi, eta, delta_sent, limited are advanced in place."""
+    for i in range(3):
+        if foh:
+            w_cmd[i] = wv_prev[i] + slope[i] * (t - t_outer)
+            w_dot[i] = slope[i]
+        else:
+            w_cmd[i] = wv[i]
+            w_dot[i] = (wv[i] - z_filt[i]) / tau  # Eq. (43)
+            z_filt[i] = z_filt[i] + alpha_filter * (wv[i] - z_filt[i])
+    _inner_law(x, w_cmd, w_dot, xi, eta, ig, l_gain, mu, B0_inv, V0_inner, c_inner, f_omega_nominal,
+               delta, xi_dot, eta_dot)
+    for i in range(3):
+        xi[i] = xi[i] + dt_inner * xi_dot[i]
+    if lag_alpha > 0.0:  # InnerStepper: the actuator lag before the limits
+        for i in range(3):
+            delta[i] = delta_sent[i] + lag_alpha * (delta[i] - delta_sent[i])
+    if lim_on:  # InnerStepper: rate then position limits, anti-windup of eta
+        for i in range(3):
+            v = _inner_core.limit_command(delta[i], delta_sent[i], lim_lo[i], lim_hi[i], lim_step[i])
+            limited[i] = v != delta[i]
+            delta[i] = v
+        if anti_windup:
+            if limited[0] or limited[1]:
+                eta_dot[0] = 0.0
+                eta_dot[2] = 0.0
+            if limited[2]:
+                eta_dot[1] = 0.0
+    for i in range(3):
+        eta[i] = eta[i] + dt_inner * eta_dot[i]
+        delta_sent[i] = delta[i]
+
+
+def _inner_update_piece(x, t, t_outer, foh, wv, wv_prev, slope, z_filt, tau, alpha_filter, xi, eta, delta_sent,
+                        limited, ig, l_gain, mu, B0_inv, V0_inner, c_inner, f_omega_nominal, dt_inner, lag_alpha,
+                        lim_on, anti_windup, lim_lo, lim_hi, lim_step):
+    w_cmd, w_dot, delta, xi_dot, eta_dot = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    _inner_update(x, t, t_outer, foh, wv, wv_prev, slope, z_filt, tau, alpha_filter, xi, eta, delta_sent, limited,
+                  ig, l_gain, mu, B0_inv, V0_inner, c_inner, f_omega_nominal, dt_inner, lag_alpha, lim_on,
+                  anti_windup, lim_lo, lim_hi, lim_step, w_cmd, w_dot, delta, xi_dot, eta_dot)
+    return delta
+
+
 def _run(x0, c_truth, c_accel, accel_code, dprm, og, eps_o, ig, l_gain, mu, B0_inv, V0_inner, c_inner,
          f_omega_nominal, foh, tau, alpha_filter, lim_on, anti_windup, lim_lo, lim_hi, lim_step, lag_alpha, outer_aw,
          segs, seg_starts, lam,
@@ -331,35 +378,9 @@ def _run(x0, c_truth, c_accel, accel_code, dprm, og, eps_o, ig, l_gain, mu, B0_i
             t_outer = t
             have_outer = True
         if k % n_inner == 0:
-            for i in range(3):
-                if foh:
-                    w_cmd[i] = wv_prev[i] + slope[i] * (t - t_outer)
-                    w_dot[i] = slope[i]
-                else:
-                    w_cmd[i] = wv[i]
-                    w_dot[i] = (wv[i] - z_filt[i]) / tau  # Eq. (43)
-                    z_filt[i] = z_filt[i] + alpha_filter * (wv[i] - z_filt[i])
-            _inner_law(x, w_cmd, w_dot, xi, eta, ig, l_gain, mu, B0_inv, V0_inner, c_inner, f_omega_nominal,
-                       delta, xi_dot, eta_dot)
-            for i in range(3):
-                xi[i] = xi[i] + dt_inner * xi_dot[i]
-            if lag_alpha > 0.0:  # InnerStepper: the actuator lag before the limits
-                for i in range(3):
-                    delta[i] = delta_sent[i] + lag_alpha * (delta[i] - delta_sent[i])
-            if lim_on:  # InnerStepper: rate then position limits, anti-windup of eta
-                for i in range(3):
-                    v = _inner_core.limit_command(delta[i], delta_sent[i], lim_lo[i], lim_hi[i], lim_step[i])
-                    limited[i] = v != delta[i]
-                    delta[i] = v
-                if anti_windup:
-                    if limited[0] or limited[1]:
-                        eta_dot[0] = 0.0
-                        eta_dot[2] = 0.0
-                    if limited[2]:
-                        eta_dot[1] = 0.0
-            for i in range(3):
-                eta[i] = eta[i] + dt_inner * eta_dot[i]
-                delta_sent[i] = delta[i]
+            _inner_update(x, t, t_outer, foh, wv, wv_prev, slope, z_filt, tau, alpha_filter, xi, eta, delta_sent,
+                          limited, ig, l_gain, mu, B0_inv, V0_inner, c_inner, f_omega_nominal, dt_inner, lag_alpha,
+                          lim_on, anti_windup, lim_lo, lim_hi, lim_step, w_cmd, w_dot, delta, xi_dot, eta_dot)
         j = k % (delay + 1)  # the delay line: in at k, out at k + delay
         held_delta[j] = delta
         held_tdot[j] = tdot
@@ -676,6 +697,57 @@ class FastInnerController:
         return _inner_core.InnerOutput(delta, xi_dot, eta_dot, s2, x[9:12] - omega_v)
 
 
+class FastInnerStepper:
+    """:class:`~f18_inner_ctrl.core.stepper.InnerStepper` with its whole update compiled (:func:`_inner_update`,
+    the kernel's own inner step): the same commands, one compiled call per inner period."""
+
+    class Output:
+        __slots__ = ("delta_rad",)
+
+        def __init__(self, delta_rad):
+            self.delta_rad = delta_rad
+
+    def __init__(self, nominal, gains, dt_inner_s, dt_outer_s, limits, delta_e_trim_rad):
+        from f18_inner_ctrl.core.inner import InnerController
+
+        ref = InnerController(nominal, gains)  # validation of B_omega*; its inverse is used as is
+        lo, hi, step = limits.bounds(delta_e_trim_rad, dt_inner_s)
+        self.dt_outer_s = dt_outer_s
+        self.wv, self.wv_prev, self.slope = np.zeros(3), np.zeros(3), np.zeros(3)
+        self.z_filt, self.xi, self.eta, self.delta_sent = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
+        self.limited = np.zeros(3, dtype=np.bool_)
+        self.t_outer_s = 0.0
+        self._have_outer = False
+        self.foh = gains.omega_v_dot_source == "foh"
+        self._consts = ((gains.p1, gains.p2, gains.eps), tuple(float(v) for v in gains.l),
+                        tuple(float(v) for v in gains.mu), ref._B0_inv, float(nominal.V0_ft_s),
+                        ref._plant_nom.coefficients, bool(gains.f_omega_nominal), dt_inner_s,
+                        1.0 - math.exp(-dt_inner_s / limits.lag_s) if limits.lag_s > 0.0 else 0.0,
+                        bool(limits.enabled), bool(limits.anti_windup), lo, hi, step)
+        self._tau = float(gains.tau_s)
+        self._alpha = 1.0 - math.exp(-dt_inner_s / gains.tau_s)
+        self._update = _piece(_inner_update_piece)
+        self._call(Plant(nominal).trim_state(), 0.0, self.z_filt.copy(), self.xi.copy(), self.eta.copy(),
+                   self.delta_sent.copy(), self.limited.copy())  # compile or load now
+
+    def _call(self, x, t_s, z_filt, xi, eta, delta_sent, limited):
+        return self._update(np.asarray(x, dtype=float), float(t_s), self.t_outer_s, self.foh, self.wv,
+                            self.wv_prev, self.slope, z_filt, self._tau, self._alpha, xi, eta, delta_sent, limited,
+                            *self._consts)
+
+    def on_outer(self, omega_v, t_s):
+        """InnerStepper.on_outer: a new outer sample omega_v(t_s)."""
+        w = np.array(omega_v, dtype=float)
+        self.wv_prev = self.wv.copy() if self._have_outer else w.copy()
+        self.wv = w
+        self.slope = (self.wv - self.wv_prev) / self.dt_outer_s
+        self.t_outer_s = float(t_s)
+        self._have_outer = True
+
+    def update(self, x, t_s):
+        return self.Output(self._call(x, t_s, self.z_filt, self.xi, self.eta, self.delta_sent, self.limited))
+
+
 def _envelope_ok(x, delta, tdot, env):
     return _state_ok(x, env) and _command_ok(delta, tdot, env)
 
@@ -715,5 +787,8 @@ def warm_up(cfg) -> float:
     FastReferenceBlocks(cfg, dt, [0.0, 0.0, -cfg.truth.H_ft])
     FastOuterController(cfg.nominal_outer, cfg.outer)
     FastInnerController(cfg.nominal_inner, cfg.inner)
+    r = cfg.rates
+    FastInnerStepper(cfg.nominal_inner, cfg.inner, r.plant_steps_per_inner * dt, r.plant_steps_per_outer * dt,
+                     cfg.surface_limits, cfg.truth.delta_e_trim_rad)
     FastEnvelope(cfg)
     return time.perf_counter() - t0

@@ -281,7 +281,12 @@ def cmd_launch(args: Any) -> int:
     if setup.manifest["engine"] == "fast":
         from f18_sil.core.fast import warm_up
 
-        took = warm_up(scen.config)  # the nodes then load the compiled code instead of all compiling at once
+        try:
+            took = warm_up(scen.config)  # the nodes then load the compiled code instead of all compiling at once
+        except OSError as exc:  # the cache cannot be written (a full disk, a file-size limit): nothing started
+            print(f"f18-sil launch: cannot write the compiled-code cache ({exc}); free space in "
+                  f"~/.cache/f18-sil or run with --engine reference", file=sys.stderr)
+            return 2
         if took > 2.0:
             print(f"compiled the fast path in {took:.0f} s (once per version of the sources)", flush=True)
     t0 = time.perf_counter()

@@ -594,14 +594,15 @@ class InnerNode(F18Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        dt_in, dt_out = self.n_inner * self.dt_s, self.n_outer * self.dt_s
         if self.engine == "fast":
-            from f18_sil.core.fast import FastInnerController
+            from f18_sil.core.fast import FastInnerStepper
 
-            ctrl: Any = FastInnerController(self.cfg.nominal_inner, self.cfg.inner)
+            self.stepper: Any = FastInnerStepper(self.cfg.nominal_inner, self.cfg.inner, dt_in, dt_out,
+                                                 self.cfg.surface_limits, self.cfg.truth.delta_e_trim_rad)
         else:
-            ctrl = InnerController(self.cfg.nominal_inner, self.cfg.inner)
-        self.stepper = InnerStepper(ctrl, self.n_inner * self.dt_s, self.n_outer * self.dt_s, self.cfg.surface_limits,
-                                    self.cfg.truth.delta_e_trim_rad)
+            self.stepper = InnerStepper(InnerController(self.cfg.nominal_inner, self.cfg.inner), dt_in, dt_out,
+                                        self.cfg.surface_limits, self.cfg.truth.delta_e_trim_rad)
         self.pub_surface = self._pub("surface_cmd")
         # fault injection (scripts/fault_campaign.py): a nan command at this step (-1: never)
         self.declare_parameter("inject_nan_command_at_step", -1)

@@ -123,6 +123,11 @@ def test_a_write_that_fails_mid_run_stops_the_run_and_leaves_a_truncated_bag(tmp
     def limit() -> None:
         resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
 
+    from f18_sil.core import scenario as sc
+    from f18_sil.core.fast import warm_up
+
+    warm_up(sc.load("paper-fc1-turn").config)  # the compiled-code cache is written here, not under the limit
+
     r = subprocess.run([sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--composed", "--no-plots",
                         "--set", "duration_s=4", "--bag-dir", str(tmp_path)], capture_output=True, text=True,
                        timeout=300, preexec_fn=limit)
