@@ -182,7 +182,9 @@ def _classify(bag: Path | None) -> tuple[str, str]:
 
 def run_campaign(quick: bool, only: list[str] | None = None) -> tuple[list[dict], list[str]]:
     onsets = (2.0,) if quick else (1.0, 3.0)
-    duration = 20.0
+    # long enough that the latest onset (3 s of wall time after the recording starts) falls inside the run at the
+    # graph's lockstep speed (about 6x here: 60 s take about 10 s)
+    duration = 60.0
     rows: list[dict] = []
     notes: list[str] = []
     work = Path(tempfile.mkdtemp(prefix="f18-faults-"))

@@ -438,7 +438,6 @@ def envelope_tuple(cfg):
 def simulate_multirate_fast(cfg):
     """Same contract and result as the reference :func:`~f18_sil.core.closed_loop.simulate_multirate`."""
     from f18_sil.core.closed_loop import RunResult, check_command, check_state, command_bounds
-    from f18_inner_ctrl.core.inner import InnerController
 
     r = cfg.rates
     dt = 1.0 / r.plant_hz
@@ -449,12 +448,10 @@ def simulate_multirate_fast(cfg):
                else plant_coefficients(cfg.truth, PlantOptions(surface_forces=False, extra_surface_forces=False)))
     nom = cfg.nominal_outer
     dprm = DesignModel(nom).prm
-    og, ig = cfg.outer, cfg.inner
-    inner_ctrl = InnerController(cfg.nominal_inner, ig)  # validates B_omega*; its inverse is used as is
+    og = cfg.outer
+    k = inner_constants(cfg.nominal_inner, cfg.inner, cfg.surface_limits, cfg.truth.delta_e_trim_rad, n_inner * dt)
     segs, lam = reference_arrays(cfg)
     envt = envelope_tuple(cfg)
-    lims = cfg.surface_limits
-    lo, hi, step = lims.bounds(cfg.truth.delta_e_trim_rad, n_inner * dt)
     n = n_steps + 1
     out = {"t": np.full(n, np.nan), "x": np.full((n, 13), np.nan), "delta": np.full((n, 3), np.nan),
            "tdot": np.full(n, np.nan), "wv": np.full((n, 3), np.nan), "X1r": np.full((n, 3), np.nan),
@@ -463,11 +460,9 @@ def simulate_multirate_fast(cfg):
     status, rows, cond = kernel()(
         plant.trim_state(), plant.coefficients, c_accel, ACCEL_CODES[cfg.accel_source], dprm,
         (og.k_v0, og.k_v1, og.k_v2, og.k_b0, og.K1, og.K2), tuple(float(e) for e in og.eps),
-        (ig.p1, ig.p2, ig.eps), tuple(float(v) for v in ig.l), tuple(float(v) for v in ig.mu), inner_ctrl._B0_inv,
-        float(cfg.nominal_inner.V0_ft_s), inner_ctrl._plant_nom.coefficients, bool(ig.f_omega_nominal),
-        ig.omega_v_dot_source == "foh", float(ig.tau_s), 1.0 - math.exp(-(n_inner * dt) / ig.tau_s),
-        bool(lims.enabled), bool(lims.anti_windup), lo, hi, step,
-        1.0 - math.exp(-(n_inner * dt) / lims.lag_s) if lims.lag_s > 0.0 else 0.0, bool(og.anti_windup), segs,
+        *(k[n] for n in ("ig", "l_gain", "mu", "B0_inv", "V0_inner", "c_inner", "f_omega_nominal", "foh", "tau",
+                         "alpha_filter", "lim_on", "anti_windup", "lim_lo", "lim_hi", "lim_step", "lag_alpha")),
+        bool(og.anti_windup), segs,
         segs[:, 0].copy(), lam, envt, dt, n_inner, n_outer, n_steps, r.command_delay_steps,
         out["t"], out["x"], out["delta"], out["tdot"], out["wv"], out["X1r"], out["s1"], out["vcg"], fail_x, fail_u)
     diverged, reason = status != COMPLETED, "completed"
@@ -556,13 +551,6 @@ def _outer(x, R, integrals, a_meas, use_meas, dprm, og, eps_o):
     B_s, u_c = np.empty((4, 4)), np.zeros(4)
     cond = _outer_law(x, R, integrals, a_meas, use_meas, dprm, og, eps_o, s1, f_s, B_s, u_c, integrand)
     return cond, u_c, s1, integrand
-
-
-def _inner(x, w_cmd, w_dot, xi, eta, ig, l_gain, mu, B0_inv, V0_inner, c_inner, f_omega_nominal):
-    delta, xi_dot, eta_dot = np.empty(3), np.empty(3), np.empty(3)
-    _inner_law(x, w_cmd, w_dot, xi, eta, ig, l_gain, mu, B0_inv, V0_inner, c_inner, f_omega_nominal, delta, xi_dot,
-               eta_dot)
-    return delta, xi_dot, eta_dot
 
 
 _compiled_pieces: dict = {}
@@ -674,27 +662,19 @@ class FastOuterController:
         return OuterOutput(u_c, s1, integrand, float(cond))
 
 
-class FastInnerController:
-    """:class:`~f18_inner_ctrl.core.inner.InnerController` with the law compiled (the same InnerOutput)."""
+def inner_constants(nominal, gains, limits, delta_e_trim_rad, dt_inner_s):
+    """The inner loop's constants as the compiled functions take them (the kernel and FastInnerStepper)."""
+    from f18_inner_ctrl.core.inner import InnerController
 
-    def __init__(self, nominal, gains):
-        from f18_inner_ctrl.core.inner import InnerController
-
-        self.ref_impl = InnerController(nominal, gains)  # validation of B_omega*
-        self.gains = gains
-        self.nominal = nominal
-        self.args = ((gains.p1, gains.p2, gains.eps), tuple(float(v) for v in gains.l),
-                     tuple(float(v) for v in gains.mu), self.ref_impl._B0_inv, float(nominal.V0_ft_s),
-                     self.ref_impl._plant_nom.coefficients, bool(gains.f_omega_nominal))
-        self._law = _piece(_inner)
-        self._law(Plant(nominal).trim_state(), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), *self.args)
-
-    def law(self, x, omega_v, omega_v_dot, xi, eta):
-        x = np.asarray(x, dtype=float)
-        delta, xi_dot, eta_dot = self._law(x, np.asarray(omega_v, dtype=float), np.asarray(omega_v_dot, dtype=float),
-                                           np.asarray(xi, dtype=float), np.asarray(eta, dtype=float), *self.args)
-        s2 = x[9:12] - omega_v + xi
-        return _inner_core.InnerOutput(delta, xi_dot, eta_dot, s2, x[9:12] - omega_v)
+    ctrl = InnerController(nominal, gains)  # validates B_omega*; its inverse is used as is
+    lo, hi, step = limits.bounds(delta_e_trim_rad, dt_inner_s)
+    return {"ig": (gains.p1, gains.p2, gains.eps), "l_gain": tuple(float(v) for v in gains.l),
+            "mu": tuple(float(v) for v in gains.mu), "B0_inv": ctrl._B0_inv, "V0_inner": float(nominal.V0_ft_s),
+            "c_inner": ctrl._plant_nom.coefficients, "f_omega_nominal": bool(gains.f_omega_nominal),
+            "foh": gains.omega_v_dot_source == "foh", "tau": float(gains.tau_s),
+            "alpha_filter": 1.0 - math.exp(-dt_inner_s / gains.tau_s), "lim_on": bool(limits.enabled),
+            "anti_windup": bool(limits.anti_windup), "lim_lo": lo, "lim_hi": hi, "lim_step": step,
+            "lag_alpha": 1.0 - math.exp(-dt_inner_s / limits.lag_s) if limits.lag_s > 0.0 else 0.0}
 
 
 class FastInnerStepper:
@@ -708,24 +688,17 @@ class FastInnerStepper:
             self.delta_rad = delta_rad
 
     def __init__(self, nominal, gains, dt_inner_s, dt_outer_s, limits, delta_e_trim_rad):
-        from f18_inner_ctrl.core.inner import InnerController
-
-        ref = InnerController(nominal, gains)  # validation of B_omega*; its inverse is used as is
-        lo, hi, step = limits.bounds(delta_e_trim_rad, dt_inner_s)
+        k = inner_constants(nominal, gains, limits, delta_e_trim_rad, dt_inner_s)
         self.dt_outer_s = dt_outer_s
         self.wv, self.wv_prev, self.slope = np.zeros(3), np.zeros(3), np.zeros(3)
         self.z_filt, self.xi, self.eta, self.delta_sent = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
         self.limited = np.zeros(3, dtype=np.bool_)
         self.t_outer_s = 0.0
         self._have_outer = False
-        self.foh = gains.omega_v_dot_source == "foh"
-        self._consts = ((gains.p1, gains.p2, gains.eps), tuple(float(v) for v in gains.l),
-                        tuple(float(v) for v in gains.mu), ref._B0_inv, float(nominal.V0_ft_s),
-                        ref._plant_nom.coefficients, bool(gains.f_omega_nominal), dt_inner_s,
-                        1.0 - math.exp(-dt_inner_s / limits.lag_s) if limits.lag_s > 0.0 else 0.0,
-                        bool(limits.enabled), bool(limits.anti_windup), lo, hi, step)
-        self._tau = float(gains.tau_s)
-        self._alpha = 1.0 - math.exp(-dt_inner_s / gains.tau_s)
+        self.foh, self._tau, self._alpha = k["foh"], k["tau"], k["alpha_filter"]
+        law = ("ig", "l_gain", "mu", "B0_inv", "V0_inner", "c_inner", "f_omega_nominal")
+        actuator = ("lag_alpha", "lim_on", "anti_windup", "lim_lo", "lim_hi", "lim_step")
+        self._consts = tuple(k[n] for n in law) + (dt_inner_s,) + tuple(k[n] for n in actuator)
         self._update = _piece(_inner_update_piece)
         self._call(Plant(nominal).trim_state(), 0.0, self.z_filt.copy(), self.xi.copy(), self.eta.copy(),
                    self.delta_sent.copy(), self.limited.copy())  # compile or load now
@@ -786,7 +759,6 @@ def warm_up(cfg) -> float:
     fast_plant_stepper(_Plant(cfg.truth, cfg.plant_options), dt, cfg.accel_source).warm_step_row(envelope_tuple(cfg))
     FastReferenceBlocks(cfg, dt, [0.0, 0.0, -cfg.truth.H_ft])
     FastOuterController(cfg.nominal_outer, cfg.outer)
-    FastInnerController(cfg.nominal_inner, cfg.inner)
     r = cfg.rates
     FastInnerStepper(cfg.nominal_inner, cfg.inner, r.plant_steps_per_inner * dt, r.plant_steps_per_outer * dt,
                      cfg.surface_limits, cfg.truth.delta_e_trim_rad)

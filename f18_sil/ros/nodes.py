@@ -233,9 +233,9 @@ class PlantNode(F18Node):
         if now - self._t_last_progress > self.timeout_s:
             k = self.stepper.k
             i = k - self.delay  # the step whose commands step k applies
-            missing = [n if i == k else f"{n} of step {i}" for n, m, have in (("surface_cmd", self.n_inner, i in self.delta_by_k),
-                                                              ("thrust_rate_cmd", self.n_outer, i in self.tdot_by_k))
-                       if i >= 0 and i % m == 0 and not have]
+            due = (("surface_cmd", self.n_inner, i in self.delta_by_k),
+                   ("thrust_rate_cmd", self.n_outer, i in self.tdot_by_k))
+            missing = [n if i == k else f"{n} of step {i}" for n, m, have in due if i >= 0 and i % m == 0 and not have]
             self._finish("ABORTED", f"step {k} (t = {k * self.dt_s:.3f} s): no {', '.join(missing)} within "
                                     f"lockstep_timeout_s = {self.timeout_s} s")
 

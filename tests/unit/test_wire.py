@@ -1,4 +1,4 @@
-"""The serialized forms of surface_cmd and state (f18_sil.ros.wire) against rclpy's own serializer and
+"""The serialized forms of the loops' messages (f18_sil.ros.wire) against rclpy's own serializer and
 deserializer, the second formulation: both directions exact, anything else refused (None), never misread."""
 
 import math
@@ -8,16 +8,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-pytest.importorskip("rclpy")
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
-from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-
-from f18_sil.ros import interfaces as itf  # noqa: E402
-from geometry_msgs.msg import Vector3Stamped  # noqa: E402
-
-from f18_sil.ros.wire import BlockWire, OmegaWire, SurfaceWire  # noqa: E402
+from f18_sil.ros import interfaces as itf
+from f18_sil.ros.wire import BlockWire, OmegaWire, SurfaceWire
 
 SURFACE = SurfaceWire()
 OMEGA = OmegaWire()
@@ -37,22 +34,19 @@ finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 stamps = st.integers(min_value=0, max_value=2**31 * 10**9 - 1)
 
 
+STAMPED = {"surface_cmd": (SURFACE, itf.surface_msg, JointState),
+           "omega_v_cmd": (OMEGA, itf.vector3_msg, Vector3Stamped)}
+
+
 @settings(max_examples=200, deadline=None)
-@given(stamps, st.tuples(finite, finite, finite))
-def test_surface_both_directions_equal_rclpy(t_ns, delta):
-    msg = itf.surface_msg(t_ns, delta)
-    assert deserialize_message(SURFACE.encode(t_ns, delta), JointState) == msg
-    assert SURFACE.decode(on_wire(msg, JointState, SURFACE)) == (t_ns, delta)
-
-
-@settings(max_examples=100, deadline=None)
-@given(stamps, st.tuples(finite, finite, finite))
-def test_omega_both_directions_equal_rclpy(t_ns, omega):
-    msg = itf.vector3_msg(t_ns, omega)
-    assert deserialize_message(OMEGA.encode(t_ns, omega), Vector3Stamped) == msg
-    assert OMEGA.decode(on_wire(msg, Vector3Stamped, OMEGA)) == (t_ns, omega)
-    # a JointState begins like a Vector3Stamped (header first): it must not be read as one, nor the reverse
-    assert SURFACE.decode(OMEGA.encode(t_ns, omega)) is None and OMEGA.decode(SURFACE.encode(t_ns, omega)) is None
+@given(st.sampled_from(sorted(STAMPED)), stamps, st.tuples(finite, finite, finite))
+def test_stamped_both_directions_equal_rclpy(topic, t_ns, values):
+    wire, make, typ = STAMPED[topic]
+    msg = make(t_ns, values)
+    assert deserialize_message(wire.encode(t_ns, values), typ) == msg
+    assert wire.decode(on_wire(msg, typ, wire)) == (t_ns, values)
+    # a JointState begins like a Vector3Stamped (header first): neither is read as the other
+    assert SURFACE.decode(OMEGA.encode(t_ns, values)) is None and OMEGA.decode(SURFACE.encode(t_ns, values)) is None
 
 
 @pytest.mark.parametrize("kind", ["outer_state", "thrust_rate_cmd"])
