@@ -9,6 +9,7 @@ Exit codes: 0 completed (or stopped by SIGINT after the run), 2 rejected input (
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 import traceback
@@ -83,8 +84,6 @@ def raise_priority() -> int:
     priority in ``F18_RT_PRIORITY`` (set by the launcher; 0 or unset: stay time-shared). Called once the nodes are
     built, so that imports and start-up never run at real-time priority (the kernel throttles a FIFO task that
     keeps the CPU). Returns the priority in force."""
-    import os
-
     prio = int(os.environ.get("F18_RT_PRIORITY", "0") or 0)
     if not prio or not hasattr(os, "SCHED_FIFO"):
         return 0
