@@ -33,6 +33,7 @@ import numpy as np
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.clock import Clock as RclClock, ClockType
+from rclpy.qos import QoSCompatibility, qos_check_compatible
 from rclpy.serialization import deserialize_message
 
 from f18_inner_ctrl.core.inner import InnerController
@@ -83,6 +84,7 @@ class F18Node(Node):
             raise sc.ScenarioError(f"engine = {self.engine!r} is out of range; allowed: one of {list(ENGINES)}")
 
         self._inputs: list[Any] = []
+        self._outputs: list[Any] = []  # the lockstep writers (rclpy publishers)
         self.real_time = False  # the plant's run mode, from its RUNNING status: only then are stale samples skipped
         if self.role != "plant":
             self._ready_pub = self._pub("ready")
@@ -92,7 +94,22 @@ class F18Node(Node):
     def _pub(self, topic: str):  # type: ignore[no-untyped-def]
         typ, qos, _, _, _ = itf.TOPICS[topic]
         pub = self.create_publisher(typ, topic, qos)
-        return itf.BlockingPublisher(pub) if qos is itf.LOCKSTEP_QOS else pub
+        if qos is not itf.LOCKSTEP_QOS:
+            return pub
+        self._outputs.append(pub)
+        return itf.BlockingPublisher(pub)
+
+    def _writers_matched(self) -> bool:
+        """Every lockstep writer has matched every QoS-compatible reader the ROS graph knows on its topic. Discovery
+        matches the two sides separately: a reader that sees the writer (and says ``ready``) may not be seen by the
+        writer yet, and a VOLATILE writer would send its first samples past it (seen with two launches starting at
+        once). An incompatible reader (a tool asking for TRANSIENT_LOCAL, say) never matches and is not waited for."""
+        for p in self._outputs:
+            readers = [i for i in self.get_subscriptions_info_by_topic(p.topic_name)
+                       if qos_check_compatible(p.qos_profile, i.qos_profile)[0] != QoSCompatibility.ERROR]
+            if p.get_subscription_count() < len(readers):
+                return False
+        return True
 
     def _sub(self, topic: str, cb, raw: bool = False):  # type: ignore[no-untyped-def]
         typ, qos, _, _, _ = itf.TOPICS[topic]
@@ -107,8 +124,9 @@ class F18Node(Node):
             pass
 
     def _announce(self) -> None:
-        """Say ``ready`` once every input has matched its publisher (the plant starts on everybody's ready)."""
-        if self._inputs and all(s.get_publisher_count() >= 1 for s in self._inputs):
+        """Say ``ready`` once every input has matched its publisher and every writer its readers (the plant starts on
+        everybody's ready)."""
+        if self._inputs and all(s.get_publisher_count() >= 1 for s in self._inputs) and self._writers_matched():
             msg = itf.TOPICS["ready"][0]()
             msg.data = json.dumps({"role": self.role})
             self._ready_pub.publish(msg)
@@ -202,7 +220,7 @@ class PlantNode(F18Node):
               and self.pub_outer_state.get_subscription_count() >= 1 + record
               and self.pub_odom.get_subscription_count() >= record  # odom's only reader is the recorder
               and self.pub_clock.get_subscription_count() >= 1  # the reference (or a relay: f18_sil.ros.faultproxy)
-              and all(s.get_publisher_count() >= 1 for s in self._inputs))
+              and all(s.get_publisher_count() >= 1 for s in self._inputs) and self._writers_matched())
         if not ok:
             self._t_ready = None
             return False
