@@ -102,6 +102,7 @@ def run_with_message_fault(manifest: dict[str, Any], params_file: Path, topic: s
 
     from f18_sil.ros.nodes import NODE_CLASSES, PlantNode
     from f18_sil.ros.recorder import RecorderNode
+    from f18_sil.ros.run import spin_until, close_graph
 
     publisher_role = {"surface_cmd": "inner", "omega_v_cmd": "outer", "thrust_rate_cmd": "outer",
                       "reference": "reference", "/clock": "plant"}[topic]
@@ -126,15 +127,10 @@ def run_with_message_fault(manifest: dict[str, Any], params_file: Path, topic: s
             ex.add_node(n)
         plant, rec = nodes["plant"], nodes["recorder"]
         t_end = time.monotonic() + timeout_s
-        while not (plant.end_state and rec.complete()) and time.monotonic() < t_end and ctx.ok():
-            ex.spin_once(timeout_sec=0.05)
+        spin_until(ex, lambda: bool(plant.end_state and rec.complete()) or time.monotonic() >= t_end)
         return plant.end_state or "ABORTED", plant.end_reason or "timeout", nodes
     finally:
-        if "recorder" in nodes:
-            nodes["recorder"].close()
-        for n in nodes.values():
-            n.destroy_node()
-        ex.shutdown()
+        close_graph(nodes, ex)
         rclpy.try_shutdown(context=ctx)
 
 

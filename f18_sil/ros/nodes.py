@@ -83,6 +83,8 @@ class F18Node(Node):
         if self.engine not in ENGINES:
             raise sc.ScenarioError(f"engine = {self.engine!r} is out of range; allowed: one of {list(ENGINES)}")
 
+        # the row counts of the state blocks: the first (k = 0), every inner period, and a shorter last one
+        self.state_block_rows = (1, self.n_inner, self.n_steps % self.n_inner)
         self._inputs: list[Any] = []
         self._outputs: list[Any] = []  # the lockstep writers (rclpy publishers)
         self.real_time = False  # the plant's run mode, from its RUNNING status: only then are stale samples skipped
@@ -177,14 +179,10 @@ class PlantNode(F18Node):
         # their serialized form (f18_sil.ros.wire: no rclpy message objects per step)
         self._rows = np.empty((max(self.n_inner, 1), len(itf.LABELS["state"])))
         self._n_rows = 0
-        self.state_wire = BlockWire("state")
-        for n in {1, self.n_inner, self.n_steps % self.n_inner} - {0}:
-            self.state_wire.learn(n)
+        self.state_wire = BlockWire("state", rows=self.state_block_rows)
         self.surface_wire = SurfaceWire()
-        self.outer_state_wire = BlockWire("outer_state", labelled=True)
-        self.thrust_wire = BlockWire("thrust_rate_cmd", labelled=True)
-        self.outer_state_wire.learn(1)
-        self.thrust_wire.learn(1)
+        self.outer_state_wire = BlockWire("outer_state", labelled=True, rows=(1,))
+        self.thrust_wire = BlockWire("thrust_rate_cmd", labelled=True, rows=(1,))
         self.pub_clock = self._pub("/clock")
         self.pub_state = self._pub("state")
         self.pub_outer_state = self._pub("outer_state")
@@ -524,9 +522,8 @@ class ReferenceNode(F18Node):
         self.next_block = 0
         self.n_blocks = self.n_steps // self.n_outer + 1
         self.pub_ref = self._pub("reference")
-        self.ref_wire = BlockWire("reference")
-        for n in {self.n_outer, self.n_steps + 1 - (self.n_blocks - 1) * self.n_outer} - {0}:
-            self.ref_wire.learn(n)
+        last_block = self.n_steps + 1 - (self.n_blocks - 1) * self.n_outer
+        self.ref_wire = BlockWire("reference", rows=(self.n_outer, last_block))
         self._sub("/clock", self._on_clock)
 
     def _on_clock(self, msg) -> None:  # type: ignore[no-untyped-def]
@@ -561,10 +558,8 @@ class OuterNode(F18Node):
         self.pub_omega = self._pub("omega_v_cmd")
         self.pub_thrust = self._pub("thrust_rate_cmd")
         self.omega_wire = OmegaWire()
-        self.thrust_wire = BlockWire("thrust_rate_cmd", labelled=True)
-        self.outer_state_wire = BlockWire("outer_state", labelled=True)
-        self.thrust_wire.learn(1)
-        self.outer_state_wire.learn(1)
+        self.thrust_wire = BlockWire("thrust_rate_cmd", labelled=True, rows=(1,))
+        self.outer_state_wire = BlockWire("outer_state", labelled=True, rows=(1,))
         self._sub("outer_state", self._on_state, raw=True)
         self._sub("reference", self._on_reference)
         self.states: dict[int, np.ndarray] = {}
@@ -625,9 +620,7 @@ class InnerNode(F18Node):
         # fault injection (scripts/fault_campaign.py): a nan command at this step (-1: never)
         self.declare_parameter("inject_nan_command_at_step", -1)
         self.inject_nan_k = int(self.get_parameter("inject_nan_command_at_step").value)
-        self.state_wire = BlockWire("state")
-        for n in {1, self.n_inner, self.n_steps % self.n_inner} - {0}:
-            self.state_wire.learn(n)
+        self.state_wire = BlockWire("state", rows=self.state_block_rows)
         self.surface_wire = SurfaceWire()
         self._sub("state", self._on_state, raw=True)
         self.omega_wire = OmegaWire()

@@ -45,7 +45,7 @@ def expected_counts(duration_s: float, plant_hz: float, inner_hz: float, outer_h
             f"{ns}/thrust_rate_cmd": n // n_out + 1, f"{ns}/run_status": 2, f"{ns}/ready": 3}
 
 
-def _spin_until(executor: Any, done: Any, poll_s: float = 0.05, plant: Any = None) -> None:
+def spin_until(executor: Any, done: Any, poll_s: float = 0.05, plant: Any = None) -> None:
     """Spin until ``done()`` is true or the context shuts down (SIGINT).
 
     Event-driven nodes (all but a real-time plant) spin for a poll period at a time, which dispatches every event
@@ -107,7 +107,7 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
         executor.add_node(node)
         raise_priority()
         if isinstance(node, PlantNode):
-            _spin_until(executor, lambda: node.end_state is not None, plant=node)
+            spin_until(executor, lambda: node.end_state is not None, plant=node)
             # let the readers (the recorder above all) acknowledge the last messages; one budget for all, short
             # after an abort, when a reader may be the node that died (a dead reader never acknowledges)
             deadline = time.monotonic() + (5.0 if node.end_state == "COMPLETED" else 1.0)
@@ -118,7 +118,7 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
                 pub.wait_for_all_acked(rclpy.duration.Duration(seconds=left))
             rc = EXIT_OK if node.end_state == "COMPLETED" else EXIT_ABORTED
         else:
-            _spin_until(executor, lambda: False)
+            spin_until(executor, lambda: False)
     except ScenarioError as exc:
         print(f"f18_{role}: parameter refused: {exc}", file=sys.stderr)
         rc = EXIT_REJECTED
@@ -189,7 +189,7 @@ def recorder_main(argv: list[str] | None = None) -> int:
             return EXIT_REJECTED
         executor = EventsExecutor()
         executor.add_node(node)
-        _spin_until(executor, node.complete)
+        spin_until(executor, node.complete)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # noqa: BLE001
@@ -203,6 +203,16 @@ def recorder_main(argv: list[str] | None = None) -> int:
         rclpy.try_shutdown()
         _report_rss("recorder")
     return rc
+
+
+def close_graph(nodes: dict[str, Any], executor: Any) -> None:
+    """Tear down an in-process graph: the recorder's bag first (closed and marked whatever ended the run), then
+    every node, then the executor."""
+    if "recorder" in nodes:
+        nodes["recorder"].close()
+    for n in nodes.values():
+        n.destroy_node()
+    executor.shutdown()
 
 
 def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "/f18",
@@ -240,16 +250,12 @@ def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "
         raise_priority()
         plant = nodes["plant"]
         rec = nodes.get("recorder")
-        _spin_until(executor, lambda: (plant.end_state is not None and (rec is None or rec.complete()))
+        spin_until(executor, lambda: (plant.end_state is not None and (rec is None or rec.complete()))
                     or (rec is not None and rec.failed is not None), plant=plant)
         if rec is not None and rec.failed is not None:  # a run that cannot be recorded is stopped
             return "ABORTED", f"recording failed: {rec.failed}", nodes
         return plant.end_state or "ABORTED", plant.end_reason, nodes
     finally:
-        if "recorder" in nodes:
-            nodes["recorder"].close()
-        for n in nodes.values():
-            n.destroy_node()
-        executor.shutdown()
+        close_graph(nodes, executor)
         if own_context:
             rclpy.try_shutdown(context=context)

@@ -169,13 +169,17 @@ class BlockWire:
     :func:`f18_sil.ros.interfaces.block_array`). The float64 data ends the message, so a block of n rows is a fixed
     prefix followed by the rows' bytes; each row count's prefix is learnt on first use."""
 
-    def __init__(self, kind: str, labelled: bool = False) -> None:
-        """``labelled``: the one-dimensional layout of :func:`f18_sil.ros.interfaces.labelled_array` (one row)."""
+    def __init__(self, kind: str, labelled: bool = False, rows: tuple[int, ...] = ()) -> None:
+        """``labelled``: the one-dimensional layout of :func:`f18_sil.ros.interfaces.labelled_array` (one row).
+        ``rows``: the row counts to learn now (zeros ignored); others are learnt on first use."""
         self.kind = kind
         self.labelled = labelled
         self.m = len(itf.LABELS[kind])
         self._by_rows: dict[int, tuple[bytes, list[tuple[int, int]], list[bytes]]] = {}
         self._rows_by_size: dict[int, int] = {}
+        for n in rows:
+            if n:
+                self.learn(n)
 
     def learn(self, n: int) -> None:
         """Learn the layout of blocks of ``n`` rows (once per n; a few ms)."""
