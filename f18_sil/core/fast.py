@@ -505,6 +505,7 @@ def _accel(x, da, dr, de, c):
                      Vd * sc * cg + V * cc * cg * chid - V * sc * sg * gamd, -Vd * sg - V * cg * gamd])
 
 
+@register_jitable
 def _plant_step_row(x, delta, td, c, dt, c_accel, use_accel, env, k_next, inject_nan, row):
     """One step of the graph's plant node: the envelope check of (x(k), the commands), the RK4 step, the check of
     x(k + 1), and its bag row (t_s, k + 1, x(k + 1), the accelerometer's X1'' or nan) written into ``row``.
@@ -527,6 +528,21 @@ def _plant_step_row(x, delta, td, c, dt, c_accel, use_accel, env, k_next, inject
     else:
         row[15] = row[16] = row[17] = math.nan
     return 0
+
+
+def _plant_step_rows(x, delta, td, c, dt, c_accel, use_accel, env, k, n, inject_k, rows, r0):
+    """Up to ``n`` plant steps from x(k) = ``x`` with the same commands: :func:`_plant_step_row` for each, rows
+    ``r0``, ``r0 + 1``, ... of ``rows``, ``x`` overwritten with each new state. Returns 4 j + status: j steps
+    done (x = x(k + j)); status 0 when all n were done, else the status of step k + j, which is not done (the caller
+    words the failure by taking that step alone)."""
+    for j in range(n):
+        s = _plant_step_row(x, delta, td, c, dt, c_accel, use_accel, env, k + j + 1, k + j + 1 == inject_k,
+                            rows[r0 + j])
+        if s != 0:
+            return 4 * j + s
+        for i in range(13):
+            x[i] = rows[r0 + j, 2 + i]
+    return 4 * n
 
 
 def _reference_rows(r, k0, dt, segs, seg_starts, lam, out):
@@ -599,13 +615,30 @@ def fast_plant_stepper(plant, dt_s, accel_source="measured_no_surface"):
                 self.k += 1
             return status
 
+        def step_rows(self, delta_rad, thrust_rate_lbf_s, env, inject_k, rows, r0, n):
+            """Up to ``n`` steps with the same commands in one compiled call (:func:`_plant_step_rows`), rows from
+            ``rows[r0]`` on. Returns (steps done, status of the step after them: 0 when all n were done)."""
+            x = self.x.copy()
+            code = self._step_rows(x, delta_rad, float(thrust_rate_lbf_s), self._c, self.dt_s, self._c_accel,
+                                   self.accel_source != "design", env, self.k, n, inject_k, rows, r0)
+            j = code >> 2
+            if j:
+                self.x = x
+                self.k += j
+            return j, code & 3
+
         def warm_step_row(self, env):
-            """Compile or load :meth:`step_row` now (no state changes), not in the first step of a run."""
-            self._step_row(self.x, np.zeros(3), 0.0, self._c, self.dt_s, self._c_accel, self.accel_source != "design",
-                           env, self.k + 1, False, np.empty(18))
+            """Compile or load :meth:`step_row` and :meth:`step_rows` now (no state changes), not in the first step
+            of a run."""
+            use = self.accel_source != "design"
+            self._step_row(self.x, np.zeros(3), 0.0, self._c, self.dt_s, self._c_accel, use, env, self.k + 1, False,
+                           np.empty(18))
+            self._step_rows(self.x.copy(), np.zeros(3), 0.0, self._c, self.dt_s, self._c_accel, use, env, self.k, 1,
+                            -1, np.empty((1, 18)), 0)
 
     stepper = FastPlantStepper()
     stepper._step_row = _piece(_plant_step_row)
+    stepper._step_rows = _piece(_plant_step_rows)
     return stepper
 
 

@@ -170,27 +170,37 @@ def clock_msg(t_ns: int) -> Clock:
     return c
 
 
-def odometry_msg(t_ns: int, x: Sequence[float], theta_phi_psi: tuple[float, float, float],
-                 body_velocity: tuple[float, float, float]) -> Odometry:
-    """Pose in map_ned (orientation: the FRD body relative to NED, yaw-pitch-roll), body twist in base_link_frd."""
+def odometry_values(x: Sequence[float], theta_phi_psi: tuple[float, float, float],
+                    body_velocity: tuple[float, float, float]) -> tuple[float, ...]:
+    """The 13 values of the odom message: position in map_ned, the orientation quaternion (w last: x, y, z, w) of
+    the FRD body relative to NED (yaw-pitch-roll), the body velocity and the body rates (base_link_frd)."""
+    th, ph, ps = theta_phi_psi
+    cy, sy, cp, sp, cr, sr = (math.cos(ps / 2), math.sin(ps / 2), math.cos(th / 2), math.sin(th / 2),
+                              math.cos(ph / 2), math.sin(ph / 2))
+    return (float(x[0]), float(x[1]), float(x[2]),
+            sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy,
+            float(body_velocity[0]), float(body_velocity[1]), float(body_velocity[2]),
+            float(x[9]), float(x[10]), float(x[11]))
+
+
+def odometry_from_values(t_ns: int, v: Sequence[float]) -> Odometry:
+    """The odom message of :func:`odometry_values`."""
     o = Odometry()
     to_time_msg(t_ns, o.header.stamp)
     o.header.frame_id = FRAME_NED
     o.child_frame_id = FRAME_FRD
-    o.pose.pose.position.x, o.pose.pose.position.y, o.pose.pose.position.z = float(x[0]), float(x[1]), float(x[2])
-    th, ph, ps = theta_phi_psi
-    cy, sy, cp, sp, cr, sr = (math.cos(ps / 2), math.sin(ps / 2), math.cos(th / 2), math.sin(th / 2),
-                              math.cos(ph / 2), math.sin(ph / 2))
-    q = o.pose.pose.orientation
-    q.w = cr * cp * cy + sr * sp * sy
-    q.x = sr * cp * cy - cr * sp * sy
-    q.y = cr * sp * cy + sr * cp * sy
-    q.z = cr * cp * sy - sr * sp * cy
-    v = o.twist.twist.linear
-    v.x, v.y, v.z = body_velocity
-    w = o.twist.twist.angular
-    w.x, w.y, w.z = float(x[9]), float(x[10]), float(x[11])
+    p, q = o.pose.pose.position, o.pose.pose.orientation
+    p.x, p.y, p.z, q.x, q.y, q.z, q.w = (float(a) for a in v[:7])
+    lin, ang = o.twist.twist.linear, o.twist.twist.angular
+    lin.x, lin.y, lin.z, ang.x, ang.y, ang.z = (float(a) for a in v[7:13])
     return o
+
+
+def odometry_msg(t_ns: int, x: Sequence[float], theta_phi_psi: tuple[float, float, float],
+                 body_velocity: tuple[float, float, float]) -> Odometry:
+    """Pose in map_ned (orientation: the FRD body relative to NED, yaw-pitch-roll), body twist in base_link_frd."""
+    return odometry_from_values(t_ns, odometry_values(x, theta_phi_psi, body_velocity))
 
 
 def vector3_msg(t_ns: int, v: Sequence[float]) -> Vector3Stamped:

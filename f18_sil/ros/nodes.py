@@ -47,7 +47,7 @@ from f18_sil.core.closed_loop import check_envelope, check_state
 from f18_sil.core.errors import F18SilError
 from f18_sil.ros import interfaces as itf
 from f18_sil.ros import rosparams
-from f18_sil.ros.wire import BlockWire, OmegaWire, SurfaceWire
+from f18_sil.ros.wire import BlockWire, ClockWire, OdometryWire, OmegaWire, SurfaceWire
 from f18_sim.core.eom import Plant, body_yaw, euler_angles
 from f18_sim.core.stepper import PlantStepper
 
@@ -183,6 +183,7 @@ class PlantNode(F18Node):
         self.surface_wire = SurfaceWire()
         self.outer_state_wire = BlockWire("outer_state", labelled=True, rows=(1,))
         self.thrust_wire = BlockWire("thrust_rate_cmd", labelled=True, rows=(1,))
+        self.clock_wire, self.odom_wire = ClockWire(), OdometryWire()
         self.pub_clock = self._pub("/clock")
         self.pub_state = self._pub("state")
         self.pub_outer_state = self._pub("outer_state")
@@ -349,8 +350,26 @@ class PlantNode(F18Node):
             if outer_due:
                 self.thrust_rate = self.tdot_by_k.pop(i)
             self._t_last_progress = time.monotonic()
-            if not self._step(k):
+            if not self._steps(k, self._run_length(k)):
                 return
+
+    def _run_length(self, k: int) -> int:
+        """The plant steps from k on that need no new command and publish nothing before the last of them: up to
+        the next inner or outer tick, the next step whose commands are due (with a command delay), and the end."""
+        d, ni, no = self.delay, self.n_inner, self.n_outer
+        return min(ni - k % ni, no - k % no, ni - (k - d) % ni, no - (k - d) % no, self.n_steps - k)
+
+    def _steps(self, k: int, n: int) -> bool:
+        """``n`` steps from k with the commands in force (:meth:`_run_length`): one compiled call for all of them
+        (fast engine). A step that fails a check is taken again alone by :meth:`_step`, which words the failure."""
+        if self._inside is None or n <= 1:
+            return self._step(k)
+        j, status = self.stepper.step_rows(self.delta, self.thrust_rate, self._inside.env, self.inject_nan_k,
+                                           self._rows, self._n_rows, n)
+        self._n_rows += j
+        if status:
+            return self._step(k + j)
+        return self._publish_ticks()
 
     def _step(self, k: int) -> bool:
         """The plant step from k with the commands in force, and what it publishes; False when the run ended."""
@@ -401,7 +420,7 @@ class PlantNode(F18Node):
             self.pub_state.publish(self.state_wire.encode(self._rows[:self._n_rows]))
             self._n_rows = 0
         if outer_tick:
-            self.pub_clock.publish(itf.clock_msg(t_ns))
+            self.pub_clock.publish(self.clock_wire.encode(t_ns))
         now = time.monotonic()
         if k % self.n_inner == 0:
             self.stats.sent("inner", k, now)
@@ -413,7 +432,7 @@ class PlantNode(F18Node):
             psi = body_yaw(x[4], x[5], x[6], x[7], x[8])
             V, a, b = x[3], x[7], x[8]
             body_v = (V * math.cos(a) * math.cos(b), V * math.sin(b), V * math.sin(a) * math.cos(b))
-            self.pub_odom.publish(itf.odometry_msg(t_ns, x, (th, ph, psi), body_v))
+            self.pub_odom.publish(self.odom_wire.encode(t_ns, itf.odometry_values(x, (th, ph, psi), body_v)))
         return True
 
     def _status(self, state: str, reason: str) -> None:
@@ -524,10 +543,13 @@ class ReferenceNode(F18Node):
         self.pub_ref = self._pub("reference")
         last_block = self.n_steps + 1 - (self.n_blocks - 1) * self.n_outer
         self.ref_wire = BlockWire("reference", rows=(self.n_outer, last_block))
-        self._sub("/clock", self._on_clock)
+        self.clock_wire = ClockWire()
+        self._sub("/clock", self._on_clock, raw=True)
 
-    def _on_clock(self, msg) -> None:  # type: ignore[no-untyped-def]
-        k = itf.from_time_msg(msg.clock) // self.dt_ns
+    def _on_clock(self, raw: bytes) -> None:
+        got = self.clock_wire.decode(raw)
+        t_ns = got[0] if got is not None else itf.from_time_msg(deserialize_message(raw, itf.TOPICS["/clock"][0]).clock)
+        k = t_ns // self.dt_ns
         ahead = min(k // self.n_outer + 1, self.n_blocks - 1)  # the block of the next outer period
         while self.next_block <= ahead:
             b = self.next_block

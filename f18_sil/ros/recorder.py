@@ -23,13 +23,13 @@ import time
 from pathlib import Path
 from typing import Any
 
-from mcap.writer import CompressionType, Writer
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
 
 from f18_sil import __version__
 from f18_sil.bag import msg_definition, qos_yaml, write_metadata_yaml
+from f18_sil.mcap_writer import FastMcapWriter
 from f18_sil.ros import interfaces as itf
 from f18_sil.ros.wire import BlockWire
 
@@ -60,11 +60,10 @@ class RecorderNode(Node):
             raise OSError(f"{self.bag_dir}: {free / 1e6:.0f} MB free, the run needs about {need / 1e6:.0f} MB")
         if hasattr(signal, "SIGXFSZ"):
             signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a file-size limit then fails the write instead
-        # a buffered file: mcap wraps an unbuffered one in a BufferedWriter of its own that finish() never flushes;
-        # a 64 KiB chunk is larger than the buffer and goes to the OS in one write anyway
+        # a buffered file; a 64 KiB chunk is larger than the buffer and goes to the OS in one write anyway.
+        # The writer is mcap's Writer, byte for byte, with a message path of about a microsecond (f18_sil.mcap_writer)
         self._file = open(self.bag_dir / self.mcap_name, "wb")
-        comp = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}[compression]
-        self.writer = Writer(self._file, chunk_size=CHUNK_BYTES, compression=comp, enable_crcs=True)
+        self.writer = FastMcapWriter(self._file, chunk_size=CHUNK_BYTES, compression=compression)
         self.writer.start(profile="ros2", library=f"f18-sil {__version__}")
         self.writer.add_metadata("f18_sil.run", {
             "run_id": run_id, "version": __version__, "dt_ns": str(dt_ns),
@@ -101,9 +100,8 @@ class RecorderNode(Node):
             self.counts[full] = 0
             self.topic_types[full] = tname
             self.qos_text[full] = qtext
-            stamp = self._stamp_reader(typ, topic)
             self._subs.append(self.create_subscription(
-                typ, topic, lambda raw, full=full, stamp=stamp: self._on_raw(full, raw, stamp), qos, raw=True))
+                typ, topic, self._handler(full, self._stamp_reader(typ, topic)), qos, raw=True))
 
     def _announce(self) -> None:
         """Say ``ready`` once every subscription has matched a publisher (the plant waits for it)."""
@@ -147,23 +145,34 @@ class RecorderNode(Node):
         except (ValueError, TypeError):
             return {}
 
-    def _on_raw(self, topic: str, raw: bytes, stamp) -> None:  # type: ignore[no-untyped-def]
-        if self.closed or self.failed:
-            return
-        t = stamp(raw)
-        if topic.endswith("/run_status"):
-            self._on_status(raw)
-        self.last_ns = max(self.last_ns, t)
-        if self.first_ns is None:
-            self.first_ns = t
-        try:
-            self.writer.add_message(self.channels[topic], log_time=t, data=raw, publish_time=t,
-                                    sequence=self.counts[topic])
-        except OSError as exc:
-            self._fail(f"write failed after {sum(self.counts.values())} messages: {exc}")
-            return
-        self.counts[topic] += 1
-        self.last_arrival = time.monotonic()
+    def _handler(self, topic: str, stamp):  # type: ignore[no-untyped-def]
+        """The callback of one topic: the message's stamp, then the record (a few us: the recorder takes every
+        message of the graph)."""
+        channel = self.channels[topic]
+        counts = self.counts
+        add = self.writer.add_message
+        status = topic.endswith("/run_status")
+        monotonic = time.monotonic
+
+        def on_raw(raw: bytes) -> None:
+            if self.closed or self.failed:
+                return
+            t = stamp(raw)
+            if status:
+                self._on_status(raw)
+            if t > self.last_ns:
+                self.last_ns = t
+            if self.first_ns is None:
+                self.first_ns = t
+            try:
+                add(channel, t, raw, t, counts[topic])
+            except OSError as exc:
+                self._fail(f"write failed after {sum(counts.values())} messages: {exc}")
+                return
+            counts[topic] += 1
+            self.last_arrival = monotonic()
+
+        return on_raw
 
     def _on_status(self, raw: bytes) -> None:
         st = self._status_json(raw)

@@ -30,6 +30,8 @@ from collections.abc import Iterator
 import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message
 from geometry_msgs.msg import Vector3Stamped
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -93,15 +95,18 @@ def _zero_padding(cdr: bytes, spans: list[tuple[int, int]], first: int, last: in
 
 
 class StampedWire:
-    """A message with a header stamp and three float64 values in a fixed layout, built by ``make(t_ns, values)``:
-    ``surface_cmd`` (sensor_msgs/JointState: frame base_link_frd, the three surface names, three positions, no
-    velocity or effort) and ``omega_v_cmd`` (geometry_msgs/Vector3Stamped)."""
+    """A message with a header stamp (the first field) and ``n_values`` float64 values in a fixed layout, built by
+    ``make(t_ns, values)``: ``surface_cmd`` (sensor_msgs/JointState: frame base_link_frd, the three surface names,
+    three positions, no velocity or effort), ``omega_v_cmd`` (geometry_msgs/Vector3Stamped), ``/clock``
+    (rosgraph_msgs/Clock: the stamp alone) and ``odom`` (nav_msgs/Odometry: pose, orientation and twist, 13 values;
+    frames and the zero covariances fixed)."""
 
-    def __init__(self, make, typ: type, name: str) -> None:  # type: ignore[no-untyped-def]
-        probe = (1.0e-3 * math.pi, 2.0e-3 * math.e, 3.0e-3 * math.sqrt(2.0))
+    def __init__(self, make, typ: type, name: str, n_values: int = 3) -> None:  # type: ignore[no-untyped-def]
+        probe = tuple((i + 1) * 1.0e-3 * math.pi + 1.0e-7 * math.e * i * i for i in range(n_values))
         t = serialize_message(make(123_456_789_012, probe))
-        off = t.find(struct.pack("<3d", *probe))
-        if off < 0 or struct.unpack_from("<iI", t, 4) != (123, 456_789_012) or t.find(t[off:off + 24], off + 1) >= 0:
+        offsets = [t.find(struct.pack("<d", v)) for v in probe]
+        if (struct.unpack_from("<iI", t, 4) != (123, 456_789_012) or min(offsets, default=12) < 12
+                or any(t.find(struct.pack("<d", v), o + 1) >= 0 for v, o in zip(probe, offsets))):
             raise RuntimeError(f"{name}: cannot locate the stamp and values in the CDR template")
         self.end, spans = significant(t, typ)
         if self.end % 4:
@@ -109,21 +114,39 @@ class StampedWire:
         # what a typed publish puts on the wire: the content alone (rclpy's serialize_message may append more, and
         # readers such as rosbags refuse a message longer than its content)
         self.size = self.end
-        self.pos_offset = off
-        # the fixed spans: everything significant except the stamp [4, 12) and the values [off, off + 24)
-        self.fixed = [(s, e) for s, e in _cut(spans, [(4, 12), (off, off + 24)])]
+        self.offsets = offsets
+        slots = [(4, 12)] + [(o, o + 8) for o in offsets]
+        # the fixed spans: everything significant except the stamp and the values
+        self.fixed = [(s, e) for s, e in _cut(spans, slots)]
         self.fixed_bytes = [t[s:e] for s, e in self.fixed]
         z = _zero_padding(t, spans, 0, self.end)
-        mid, tail = z[12:off], z[off + 24:]
-        self._pack = struct.Struct(f"<4siI{len(mid)}s3d{len(tail)}s").pack
-        self._head, self._mid, self._tail = z[:4], mid, tail
+        # one struct for the whole message: the fixed bytes between the slots as strings, the slots as numbers;
+        # ``_args`` is its argument list with the stamp and the values left to fill in (their indices kept)
+        fmt, args, pos, self._value_index = "<4siI", [z[:4], 0, 0], 12, [0] * n_values
+        for i in sorted(range(n_values), key=lambda i: offsets[i]):
+            if offsets[i] > pos:
+                fmt += f"{offsets[i] - pos}s"
+                args.append(z[pos:offsets[i]])
+            fmt += "d"
+            self._value_index[i] = len(args)
+            args.append(0.0)
+            pos = offsets[i] + 8
+        if pos < self.end:
+            fmt += f"{self.end - pos}s"
+            args.append(z[pos:self.end])
+        self._struct, self._args = struct.Struct(fmt), args
+        # the values contiguous and in order (surface_cmd, omega_v_cmd): decoded with one unpack
+        self._contiguous = n_values > 0 and offsets == [offsets[0] + 8 * i for i in range(n_values)]
+        self._unpack_values = struct.Struct(f"<{n_values}d")
 
-    def encode(self, t_ns: int, values) -> bytes:  # type: ignore[no-untyped-def]
-        sec, nsec = divmod(t_ns, 1_000_000_000)
-        return self._pack(self._head, sec, nsec, self._mid, float(values[0]), float(values[1]), float(values[2]),
-                          self._tail)
+    def encode(self, t_ns: int, values=()) -> bytes:  # type: ignore[no-untyped-def]
+        args = self._args.copy()
+        args[1], args[2] = divmod(t_ns, 1_000_000_000)
+        for i, a in enumerate(self._value_index):
+            args[a] = float(values[i])
+        return self._struct.pack(*args)
 
-    def decode(self, raw: bytes) -> tuple[int, tuple[float, float, float]] | None:
+    def decode(self, raw: bytes) -> tuple[int, tuple[float, ...]] | None:
         """(t_ns, values) of a message in exactly the template's layout and size (as a typed publish puts it on
         the wire), else None. The size must match: a longer message with the same beginning (a JointState starts
         like a Vector3Stamped) is another message."""
@@ -133,7 +156,9 @@ class StampedWire:
             if raw[s:e] != b:
                 return None
         sec, nsec = struct.unpack_from("<iI", raw, 4)
-        return sec * 1_000_000_000 + nsec, struct.unpack_from("<3d", raw, self.pos_offset)
+        if self._contiguous:
+            return sec * 1_000_000_000 + nsec, self._unpack_values.unpack_from(raw, self.offsets[0])
+        return sec * 1_000_000_000 + nsec, tuple(struct.unpack_from("<d", raw, o)[0] for o in self.offsets)
 
 
 def SurfaceWire() -> StampedWire:  # noqa: N802 - a codec, named as one
@@ -142,6 +167,15 @@ def SurfaceWire() -> StampedWire:  # noqa: N802 - a codec, named as one
 
 def OmegaWire() -> StampedWire:  # noqa: N802
     return StampedWire(itf.vector3_msg, Vector3Stamped, "omega_v_cmd")
+
+
+def ClockWire() -> StampedWire:  # noqa: N802
+    return StampedWire(lambda t_ns, _v: itf.clock_msg(t_ns), Clock, "/clock", n_values=0)
+
+
+def OdometryWire() -> StampedWire:  # noqa: N802
+    """The 13 values of :func:`f18_sil.ros.interfaces.odometry_values`, in that order."""
+    return StampedWire(itf.odometry_from_values, Odometry, "odom", n_values=13)
 
 
 def _cut(spans: list[tuple[int, int]], holes: list[tuple[int, int]]) -> list[tuple[int, int]]:

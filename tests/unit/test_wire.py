@@ -133,3 +133,35 @@ def test_a_corrupted_message_is_never_misread(kind, data):
         msg = deserialize_message(raw, Float64MultiArray)
         np.testing.assert_array_equal(got, itf.rows_of(msg))
         assert msg.layout.dim[1].label == ",".join(itf.LABELS["state"])
+
+
+@settings(max_examples=100, deadline=None)
+@given(stamps, st.tuples(*[finite] * 13))
+def test_odometry_and_clock_both_directions_equal_rclpy(t_ns, values):
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+
+    from f18_sil.ros.wire import ClockWire, OdometryWire
+
+    odom, clock = OdometryWire(), ClockWire()
+    msg = itf.odometry_from_values(t_ns, values)
+    assert deserialize_message(odom.encode(t_ns, values), Odometry) == msg
+    assert odom.decode(on_wire(msg, Odometry, odom)) == (t_ns, values)
+    assert deserialize_message(clock.encode(t_ns), Clock) == itf.clock_msg(t_ns)
+    assert clock.decode(on_wire(itf.clock_msg(t_ns), Clock, clock)) == (t_ns, ())
+    assert odom.decode(clock.encode(t_ns)) is None and clock.decode(odom.encode(t_ns, values)) is None
+
+
+def test_odometry_values_are_the_message_of_odometry_msg():
+    x = np.linspace(0.1, 1.3, 13)
+    msg = itf.odometry_msg(5_000_000, x, (0.1, -0.2, 0.3), (500.0, 1.0, -2.0))
+    q = msg.pose.pose.orientation
+    assert math.isclose(q.w**2 + q.x**2 + q.y**2 + q.z**2, 1.0, rel_tol=1e-15)
+    # yaw-pitch-roll (0.3, 0.1, -0.2) as a quaternion, composed independently: qz(psi) qy(theta) qx(phi)
+    def qmul(a, b):
+        return (a[0]*b[0] - a[1]*b[1] - a[2]*b[2] - a[3]*b[3], a[0]*b[1] + a[1]*b[0] + a[2]*b[3] - a[3]*b[2],
+                a[0]*b[2] - a[1]*b[3] + a[2]*b[0] + a[3]*b[1], a[0]*b[3] + a[1]*b[2] - a[2]*b[1] + a[3]*b[0])
+    w = qmul(qmul((math.cos(0.15), 0, 0, math.sin(0.15)), (math.cos(0.05), 0, math.sin(0.05), 0)),
+             (math.cos(-0.1), math.sin(-0.1), 0, 0))
+    np.testing.assert_allclose((q.w, q.x, q.y, q.z), w, atol=1e-15)
+    assert (msg.twist.twist.angular.x, msg.twist.twist.linear.x, msg.pose.pose.position.z) == (x[9], 500.0, x[2])
