@@ -3,10 +3,12 @@
 
 Rows: the core (one paper case, multirate and continuous: wall, real-time factor, us per plant derivative); the
 bound for the graph (a bare rclpy publish/subscribe round trip within one process and between two, EventsExecutor
-and SingleThreadedExecutor); the graph in lockstep (multi-process and composed, with the ratio of its wall time per
-inner step to the round trips the protocol needs times the bound); real time (loop periods, jitter, missed
-deadlines, latency); the recorder (messages per second, messages lost, bag size per simulated minute with and
-without zstd); memory (peak RSS per node process and of the composed process).
+and SingleThreadedExecutor); the floor of the protocol on rclpy (its two messages per inner step as raw bytes,
+with and without a recorder, no work); the graph in lockstep (multi-process and composed, with the ratio of its
+wall time per inner step to the round trips the protocol needs times the bound); real time (loop periods, jitter,
+missed deadlines, latency); the recorder (messages per second, messages lost, bag size per simulated minute with
+and without zstd); memory (peak RSS per node process and of the composed process). Each graph row and the whole
+run report the host's steal time (CPU time the hypervisor gave to other tenants), which decides the real-time rows.
 
 Usage: python scripts/bench.py [--quick] [--out docs/bench.json]
 """
@@ -138,6 +140,69 @@ else:
 '''
 
 
+SKELETON = r'''
+import sys, time, rclpy
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+from rclpy.qos import QoSProfile, HistoryPolicy, ReliabilityPolicy, DurabilityPolicy
+from rclpy.experimental import EventsExecutor
+from rclpy.serialization import serialize_message
+from rclpy.task import Future
+n, n_readers = int(sys.argv[1]), int(sys.argv[2])
+qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                 durability=DurabilityPolicy.VOLATILE)
+rclpy.init()
+ex = EventsExecutor()
+m = Float64MultiArray(); m.data = [0.0] * 36
+raw = serialize_message(m)
+got = [0]
+a, b = Node("plant"), Node("inner")
+pa = a.create_publisher(Float64MultiArray, "state", qos)
+pb = b.create_publisher(Float64MultiArray, "surface", qos)
+def on_pong(r):
+    got[0] += 1
+    if got[0] < n:
+        pa.publish(r)
+b.create_subscription(Float64MultiArray, "state", pb.publish, qos, raw=True)
+a.create_subscription(Float64MultiArray, "surface", on_pong, qos, raw=True)
+seen = [0]
+def on_rec(r): seen[0] += 1
+readers = []
+for i in range(n_readers):
+    r = Node(f"recorder{i}")
+    r.create_subscription(Float64MultiArray, "state", on_rec, qos, raw=True)
+    r.create_subscription(Float64MultiArray, "surface", on_rec, qos, raw=True)
+    readers.append(r)
+for nd in [a, b] + readers:
+    ex.add_node(nd)
+t_end = time.monotonic() + 20
+while (pa.get_subscription_count() < 1 + n_readers or pb.get_subscription_count() < 1 + n_readers) \
+        and time.monotonic() < t_end:
+    ex.spin_once(timeout_sec=0.05)
+for _ in range(20): ex.spin_once(timeout_sec=0.01)
+t0 = time.perf_counter()
+pa.publish(raw)
+while got[0] < n:
+    ex.spin_until_future_complete(Future(), timeout_sec=0.05)
+print("RTT_US", (time.perf_counter() - t0) / n * 1e6, seen[0], flush=True)
+'''
+
+
+def skeleton_rows(n: int, domain: int) -> list[dict]:
+    """The floor of any graph on rclpy with this protocol: the two messages of an inner step as raw bytes, spun as
+    the graph spins (a poll period per call), with and without a recorder node reading both, and no work at all."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    rows = []
+    for readers in (0, 1):
+        out = subprocess.run([sys.executable, "-c", SKELETON, str(n), str(readers)], env=env, capture_output=True,
+                             text=True, timeout=120).stdout
+        m = re.search(r"RTT_US ([0-9.]+)", out)
+        rows.append({"stage": f"floor: protocol skeleton, one process, raw, {readers} recorder",
+                     "round_trip_us": float(m.group(1)) if m else float("nan"), "n": n})
+    return rows
+
+
 def round_trip_rows(n: int, domain: int) -> list[dict]:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     env.pop("ROS_LOCALHOST_ONLY", None)
@@ -161,12 +226,28 @@ def round_trip_rows(n: int, domain: int) -> list[dict]:
     return rows
 
 
+def cpu_jiffies() -> tuple[int, int]:
+    """(steal, total) CPU time of this machine so far, in jiffies (/proc/stat; zeros where there is none). Steal is
+    the time the hypervisor gave this VM's CPUs to other tenants while they had work: here it ranged from 0 to 17%
+    of a row's CPU time, and the real-time rows fail at the top of that range whatever the code does."""
+    try:
+        f = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:9]]
+    except (OSError, ValueError, IndexError):
+        return 0, 0
+    return f[7], sum(f)
+
+
+def steal_pct(before: tuple[int, int], after: tuple[int, int]) -> float | None:
+    total = after[1] - before[1]
+    return 100.0 * (after[0] - before[0]) / total if total > 0 else None
+
+
 def _launch(extra: list[str], bag_dir: Path, duration_s: float) -> dict:
     cmd = [sys.executable, "-m", "f18_sil.cli", "launch", CASE, "--set", f"duration_s={duration_s}",
            "--bag-dir", str(bag_dir), "--no-plots"] + extra
-    t0 = time.perf_counter()
+    t0, j0 = time.perf_counter(), cpu_jiffies()
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
-    wall = time.perf_counter() - t0
+    wall, j1 = time.perf_counter() - t0, cpu_jiffies()
     from f18_sil.bag import read_bag
 
     bag = sorted(bag_dir.iterdir())[-1]
@@ -178,7 +259,7 @@ def _launch(extra: list[str], bag_dir: Path, duration_s: float) -> dict:
         if m:
             rss[log.stem] = int(m[-1]) / 1024
     mcap = next(bag.glob("*.mcap"))
-    return {"rc": r.returncode, "launch_wall_s": wall, "stats": c.loop_stats, "counts": c.counts,
+    return {"rc": r.returncode, "launch_wall_s": wall, "host_steal_pct": steal_pct(j0, j1), "stats": c.loop_stats, "counts": c.counts,
             "bag_bytes": mcap.stat().st_size, "end": c.end_state, "rss_mb": rss,
             "expected": json.loads(c.metadata.get("f18_sil.end", {}).get("counts", "{}"))}
 
@@ -214,7 +295,7 @@ def graph_rows(duration_s: float, bound_us: dict, work: Path) -> list[dict]:
                "commands_produced_of_lockstep": f"{res['counts'].get('/f18/surface_cmd', 0)}/{exp['/f18/surface_cmd']}",
                "recorder_msgs_per_s": sum(res["counts"].values()) / st["wall_s"] if st.get("wall_s") else None,
                "bag_mb_per_sim_min": res["bag_bytes"] / 1e6 * 60.0 / duration_s,
-               "peak_rss_mb": res["rss_mb"]}
+               "peak_rss_mb": res["rss_mb"], "host_steal_pct": res["host_steal_pct"]}
         if bound_key and st.get("wall_s"):
             # the protocol's critical path per inner step: one plant->inner->plant round trip, plus at every 10th
             # step plant->outer->inner (one more round trip's worth of hops)
@@ -261,6 +342,8 @@ def table(rows: list[dict]) -> str:
                         f"{r.get('missed_outer')}/{r.get('deadlines_outer')} outer, "
                         f"period p99 {_f(r['inner_period_p99_ms'])} ms")
             res += f", lost {r.get('messages_lost')}, {_f(r.get('bag_mb_per_sim_min'))} MB/sim min"
+            if r.get("host_steal_pct") is not None:
+                res += f", host steal {r['host_steal_pct']:.1f}%"
         else:
             res = ", ".join(f"{k} {_f(v)}" for k, v in r.items() if k != "stage")
         lines.append((st, res, r.get("target", "")))
@@ -283,8 +366,10 @@ def main() -> int:
     from f18_sil.ros.launch import domain_lease
 
     rows = core_rows(core_s)
+    j0 = cpu_jiffies()
     with domain_lease() as d:
         rows += round_trip_rows(n_rt, d)
+        rows += skeleton_rows(10 * n_rt, d)
     bounds = {r["stage"]: r["round_trip_us"] for r in rows if "round_trip_us" in r}
     import tempfile
 
@@ -293,7 +378,8 @@ def main() -> int:
     rows += batch_rows(args.batch, core_s)
     rows.append({"stage": "this process", "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024})
     out = {"machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
-           "date": time.strftime("%Y-%m-%d %H:%M"), "quick": args.quick, "rows": rows}
+           "date": time.strftime("%Y-%m-%d %H:%M"), "quick": args.quick,
+           "host_steal_pct": steal_pct(j0, cpu_jiffies()), "rows": rows}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(out, indent=1))
     print(table(rows))

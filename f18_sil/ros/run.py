@@ -9,6 +9,7 @@ Exit codes: 0 completed (or stopped by SIGINT after the run), 2 rejected input (
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 import time
@@ -79,6 +80,16 @@ def init_keeping_context(argv: list[str]) -> None:
     signal.signal(signal.SIGTERM, _interrupt)
 
 
+def freeze_heap() -> None:
+    """Collect once, then move every object alive to the collector's permanent generation (``gc.freeze``), once the
+    nodes are built. A full collection walks every tracked object: the modules of rclpy, numpy, scipy and numba make
+    about 85,000 of them, and one full collection took 43-73 ms here, which in real time stalls the loop for dozens
+    of deadlines (the composed process ran one during an 80 s lockstep run). After the freeze a collection walks only the
+    objects made since."""
+    gc.collect()
+    gc.freeze()
+
+
 def raise_priority() -> int:
     """Real time: move every thread of this process (the executor's and the DDS threads) to SCHED_FIFO at the
     priority in ``F18_RT_PRIORITY`` (set by the launcher; 0 or unset: stay time-shared). Called once the nodes are
@@ -105,6 +116,7 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
         node = NODE_CLASSES[role]()
         executor = EventsExecutor()
         executor.add_node(node)
+        freeze_heap()
         raise_priority()
         if isinstance(node, PlantNode):
             spin_until(executor, lambda: node.end_state is not None, plant=node)
@@ -189,6 +201,7 @@ def recorder_main(argv: list[str] | None = None) -> int:
             return EXIT_REJECTED
         executor = EventsExecutor()
         executor.add_node(node)
+        freeze_heap()
         spin_until(executor, node.complete)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -247,6 +260,7 @@ def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "
                                                                             True)])
         for n in nodes.values():
             executor.add_node(n)
+        freeze_heap()
         raise_priority()
         plant = nodes["plant"]
         rec = nodes.get("recorder")

@@ -135,9 +135,7 @@ class StampedWire:
             fmt += f"{self.end - pos}s"
             args.append(z[pos:self.end])
         self._struct, self._args = struct.Struct(fmt), args
-        # the values contiguous and in order (surface_cmd, omega_v_cmd): decoded with one unpack
-        self._contiguous = n_values > 0 and offsets == [offsets[0] + 8 * i for i in range(n_values)]
-        self._unpack_values = struct.Struct(f"<{n_values}d")
+        self._fixed_index = [i for i, a in enumerate(args) if isinstance(a, bytes)]
 
     def encode(self, t_ns: int, values=()) -> bytes:  # type: ignore[no-untyped-def]
         args = self._args.copy()
@@ -152,13 +150,14 @@ class StampedWire:
         like a Vector3Stamped) is another message."""
         if len(raw) != self.end:
             return None
-        for (s, e), b in zip(self.fixed, self.fixed_bytes):
-            if raw[s:e] != b:
-                return None
-        sec, nsec = struct.unpack_from("<iI", raw, 4)
-        if self._contiguous:
-            return sec * 1_000_000_000 + nsec, self._unpack_values.unpack_from(raw, self.offsets[0])
-        return sec * 1_000_000_000 + nsec, tuple(struct.unpack_from("<d", raw, o)[0] for o in self.offsets)
+        u = self._struct.unpack(raw)
+        args = self._args
+        # this codec's own messages (padding zeroed) match the template's fixed parts whole; others byte by byte
+        if any(u[i] != args[i] for i in self._fixed_index):
+            for (s, e), b in zip(self.fixed, self.fixed_bytes):
+                if raw[s:e] != b:
+                    return None
+        return u[1] * 1_000_000_000 + u[2], tuple(u[a] for a in self._value_index)
 
 
 def SurfaceWire() -> StampedWire:  # noqa: N802 - a codec, named as one
@@ -253,9 +252,10 @@ class BlockWire:
         if n is None or not _LITTLE:
             return None
         prefix, spans, fixed = self._by_rows[n]
-        for (s, e), b in zip(spans, fixed):
-            if raw[s:e] != b:
-                return None
+        if not raw.startswith(prefix):  # this codec's own blocks (padding zeroed) match whole; others byte by byte
+            for (s, e), b in zip(spans, fixed):
+                if raw[s:e] != b:
+                    return None
         return np.frombuffer(raw, dtype=np.float64, offset=len(prefix)).reshape(n, self.m)
 
     def read(self, raw: bytes) -> np.ndarray:
