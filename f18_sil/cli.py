@@ -196,6 +196,9 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--bag-dir", default="bags", help="bags go to BAG_DIR/<run-id>/ (default: bags)")
     la.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a free one, 1..101)")
     la.add_argument("--composed", action="store_true", help="all nodes in one process (one executor)")
+    la.add_argument("--group", default=None, metavar="ROLES",
+                    help="controller nodes that share one process and executor, comma-separated (reference, outer, "
+                         "inner), e.g. outer,inner: omega_v_cmd then stays in the process; the others keep theirs")
     la.add_argument("--compression", choices=("none", "zstd", "lz4"), default="none", help="MCAP chunk compression")
     la.add_argument("--timeout", type=float, default=3600.0, help="wall-clock limit for the whole run [s]")
     la.add_argument("--no-plots", action="store_true", help="skip the figures (BAG/figures/)")

@@ -274,10 +274,17 @@ def graph_rows(duration_s: float, bound_us: dict, work: Path) -> list[dict]:
                                      "bound: round trip, one process, events"),
                                     ("graph lockstep, multi-process, zstd", ["--compression", "zstd"],
                                      "bound: round trip, two processes, events"),
+                                    ("graph lockstep, outer+inner in one process", ["--group", "outer,inner"],
+                                     "bound: round trip, two processes, events"),
                                     ("graph real time x1, multi-process", ["--real-time", "1"], None),
                                     # the same with a computational delay of one plant step: 2 ms for each command
                                     ("graph real time x1, multi-process, command delay 1 step",
-                                     ["--real-time", "1", "--set", "rates.command_delay_steps=1"], None)):
+                                     ["--real-time", "1", "--set", "rates.command_delay_steps=1"], None),
+                                    # the same with the outer and inner nodes in one process: omega_v_cmd, the
+                                    # extra hop of the outer steps, stays in that process
+                                    ("graph real time x1, outer+inner in one process, command delay 1 step",
+                                     ["--real-time", "1", "--set", "rates.command_delay_steps=1", "--group",
+                                      "outer,inner"], None)):
         res = _launch(extra, work / re.sub(r"\W+", "_", label), duration_s)
         st = res["stats"]
         n_inner = int(duration_s * 500)
@@ -288,6 +295,11 @@ def graph_rows(duration_s: float, bound_us: dict, work: Path) -> list[dict]:
                "inner_latency_p50_ms": st.get("inner", {}).get("latency", {}).get("p50_ms"),
                "inner_latency_p99_ms": st.get("inner", {}).get("latency", {}).get("p99_ms"),
                "inner_period_p99_ms": st.get("inner", {}).get("period", {}).get("p99_ms"),
+               # at outer steps the inner command waits for the outer one: one more hop and the outer law
+               "inner_latency_at_outer_steps_p50_ms":
+                   st.get("inner", {}).get("latency_at_outer_steps", {}).get("p50_ms"),
+               "inner_latency_at_outer_steps_p99_ms":
+                   st.get("inner", {}).get("latency_at_outer_steps", {}).get("p99_ms"),
                # lost: on the topics every mode publishes in full (the plant's and the reference's); in real time a
                # controller that falls behind skips samples, so its commands are "produced", not "lost"
                "messages_lost": sum(max(0, exp[t] - res["counts"].get(t, 0)) for t in exp
@@ -301,7 +313,7 @@ def graph_rows(duration_s: float, bound_us: dict, work: Path) -> list[dict]:
             # step plant->outer->inner (one more round trip's worth of hops)
             trips = n_inner * 1.1
             row["ratio_to_bound"] = st["wall_s"] / (trips * bound_us[bound_key] * 1e-6)
-            row["target"] = ">= 5x real time, <= 1.5x bound" if "multi" in label else ">= 25x real time"
+            row["target"] = ">= 25x real time" if "composed" in label else ">= 5x real time, <= 1.5x bound"
         if "real time" in label:
             inner = st.get("inner", {})
             outer = st.get("outer", {})

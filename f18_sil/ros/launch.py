@@ -110,8 +110,26 @@ def _script(name: str) -> list[str]:
                                                         f"{name[4:]}_main as m; sys.exit(m())"]
 
 
-def node_command(role: str, setup: RunSetup, namespace: str = "/f18", real_time_factor: float = 0.0) -> list[str]:
-    cmd = _script(f"f18-{role}")
+GROUPABLE = ("reference", "outer", "inner")
+
+
+def parse_group(text: str | None) -> tuple[str, ...]:
+    """``--group`` ROLES: two or more of the controller nodes, comma-separated, each once. The plant keeps its own
+    process (it paces real time between events) and so does the recorder (time-shared in real time)."""
+    if not text:
+        return ()
+    roles = tuple(r.strip() for r in text.split(","))
+    if len(roles) < 2 or len(set(roles)) != len(roles) or not set(roles) <= set(GROUPABLE):
+        raise sc.ScenarioError(f"--group = {text!r} is out of range; allowed: two or three of {list(GROUPABLE)}, "
+                               "comma-separated, each once (e.g. outer,inner)")
+    return tuple(r for r in GROUPABLE if r in roles)
+
+
+def node_command(role: str, setup: RunSetup, namespace: str = "/f18", real_time_factor: float = 0.0,
+                 group: tuple[str, ...] = ()) -> list[str]:
+    """The command line of one node's process, as ``ros2 run`` would start it; with ``group``, the one process of
+    those controller nodes (``python -m f18_sil.ros.group ROLES``)."""
+    cmd = [sys.executable, "-m", "f18_sil.ros.group", ",".join(group)] if group else _script(f"f18-{role}")
     if role == "recorder":
         cmd += ["--manifest", str(setup.manifest_file)]
     cmd += ["--ros-args", "-r", f"__ns:={namespace}", "--params-file", str(setup.params_file)]
@@ -163,22 +181,31 @@ def rt_priority_allowed(priority: int) -> str | None:
 
 
 def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir: Path,
-                     real_time_factor: float = 0.0, rt_priority: int = 0) -> tuple[int, dict[str, int]]:
-    """Start the five processes; return (plant exit code, every exit code)."""
+                     real_time_factor: float = 0.0, rt_priority: int = 0,
+                     group: tuple[str, ...] = ()) -> tuple[int, dict[str, int]]:
+    """Start the five processes (the roles in ``group`` share one); return (plant exit code, every role's exit
+    code)."""
     env = child_env(domain_id)
     procs: dict[str, subprocess.Popen] = {}
     logs = {}
     log_dir.mkdir(parents=True, exist_ok=True)
     try:
         for role in ROLES:
-            logs[role] = open(log_dir / f"{role}.log", "w")
+            if role in group and group[0] in procs:
+                procs[role] = procs[group[0]]  # the group's process, started with its first role
+                continue
+            name = "+".join(group) if role in group else role
+            logs[name] = open(log_dir / f"{name}.log", "w")
             # real time: the loop's nodes go to SCHED_FIFO once started (f18_sil.ros.run.raise_priority); the
             # recorder stays time-shared (KEEP_ALL buffers it)
             prio = rt_priority if real_time_factor and role != "recorder" else 0
-            procs[role] = subprocess.Popen(node_command(role, setup, real_time_factor=real_time_factor),
-                                           env=dict(env, F18_RT_PRIORITY=str(prio)), stdout=logs[role],
+            procs[role] = subprocess.Popen(node_command(role, setup, real_time_factor=real_time_factor,
+                                                        group=group if role in group else ()),
+                                           env=dict(env, F18_RT_PRIORITY=str(prio)), stdout=logs[name],
                                            stderr=subprocess.STDOUT, start_new_session=True,
                                            preexec_fn=_die_with_parent)
+            if role in group:
+                procs[group[0]] = procs[role]
         deadline = time.monotonic() + timeout_s
         plant_rc = None
         while plant_rc is None:
@@ -256,6 +283,10 @@ def cmd_launch(args: Any) -> int:
         from f18_sil.core.preflight import check_reference
 
         check_reference(scen.config)  # condition (14) along the whole reference, before any node starts
+        group = parse_group(getattr(args, "group", None))
+        if group and args.composed:
+            raise sc.ScenarioError("--group and --composed exclude each other (--composed puts every node in one "
+                                   "process)")
         if not 0 <= args.rt_priority <= 99:
             raise sc.ScenarioError(f"--rt-priority = {args.rt_priority} is out of range; allowed: 0 (off) .. 99")
         if args.domain_id is not None and args.domain_id not in DOMAIN_IDS:
@@ -292,8 +323,9 @@ def cmd_launch(args: Any) -> int:
     t0 = time.perf_counter()
     try:
         with domain_lease(args.domain_id) as domain:
-            print(f"{setup.run_id}: ROS_DOMAIN_ID={domain}, bag {setup.bag_dir}, "
-                  f"{'composed' if args.composed else 'one process per node'}", flush=True)
+            layout = ("composed" if args.composed else f"{'+'.join(group)} in one process, the others one each"
+                      if group else "one process per node")
+            print(f"{setup.run_id}: ROS_DOMAIN_ID={domain}, bag {setup.bag_dir}, {layout}", flush=True)
             if args.composed:
                 env = child_env(domain)
                 cmd = [sys.executable, "-m", "f18_sil.ros.composed", str(setup.manifest_file), str(setup.params_file),
@@ -309,7 +341,7 @@ def cmd_launch(args: Any) -> int:
                 codes = {"composed": plant_rc}
             else:
                 plant_rc, codes = launch_processes(setup, domain, args.timeout, setup.work_dir / "logs",
-                                                   args.real_time or 0.0, rt_priority)
+                                                   args.real_time or 0.0, rt_priority, group)
     except sc.ScenarioError as exc:
         print(f"f18-sil launch: {exc}", file=sys.stderr)
         return 2
@@ -331,7 +363,8 @@ def cmd_launch(args: Any) -> int:
 
         plot_run(contents.series, setup.bag_dir / "figures", scen.name)
     paper = PAPER_RESULTS.get(scen.name)
-    cols = {"paper": paper, "ours (graph, lockstep)": metrics} if paper else {"ours (graph)": metrics}
+    mode = f"real time x{args.real_time:g}" if args.real_time else "lockstep"
+    cols = {"paper": paper, f"ours (graph, {mode})": metrics} if paper else {f"ours (graph, {mode})": metrics}
     sim = metrics["t_final_s"]
     print(f"{setup.run_id}: {contents.end_state} ({contents.reason}); {sim:.2f} s simulated in {wall:.1f} s wall "
           f"({sim / wall:.2f}x real time); exit codes {codes}")
@@ -365,6 +398,10 @@ def format_loop_stats(st: dict[str, Any]) -> str:
         if "missed_deadlines" in d:
             row += f"; jitter p99 {d.get('jitter_p99_ms', 0):.3f} ms; missed {d['missed_deadlines']}/{d['deadlines']}"
         lines.append(row)
+        at_outer = d.get("latency_at_outer_steps")
+        if at_outer:
+            lines.append(f"    at outer steps (the inner command waits for the outer one): latency p50/p99/max "
+                         f"{at_outer['p50_ms']:.3f}/{at_outer['p99_ms']:.3f}/{at_outer['max_ms']:.3f} ms")
     if "plant_step_lateness" in st and st["plant_step_lateness"]:
         late = st["plant_step_lateness"]
         lines.append(f"  plant step lateness p50/p99/max {late['p50_ms']:.3f}/{late['p99_ms']:.3f}/"

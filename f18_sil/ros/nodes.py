@@ -159,7 +159,7 @@ class PlantNode(F18Node):
         if not (math.isfinite(self.rt_factor) and 0.0 <= self.rt_factor <= 100.0):
             raise sc.ScenarioError(f"real_time_factor = {self.rt_factor} is out of range; allowed: 0 (lockstep) "
                                    "or (0, 100] (sim s per wall s)")
-        self.stats = LoopStats(self.n_inner * self.dt_s, self.n_outer * self.dt_s)
+        self.stats = LoopStats(self.n_inner * self.dt_s, self.n_outer * self.dt_s, self.n_outer)
         self._t0_wall = 0.0
         self.timeout_s = float(self.get_parameter("lockstep_timeout_s").value)
         self.start_timeout_s = float(self.get_parameter("start_timeout_s").value)
@@ -455,10 +455,12 @@ class LoopStats:
     """Wall-clock timing of the command loops, seen from the plant (steady clock): latency from state(k) to the
     command stamped k, arrival period and jitter, missed deadlines (real time), lateness of the plant's own steps."""
 
-    def __init__(self, inner_period_s: float, outer_period_s: float) -> None:
+    def __init__(self, inner_period_s: float, outer_period_s: float, outer_steps: int = 0) -> None:
         self.nominal = {"inner": inner_period_s, "outer": outer_period_s}
+        self.outer_steps = outer_steps  # plant steps per outer period: the inner latency at those steps is kept apart
         self._sent: dict[str, dict[int, float]] = {"inner": {}, "outer": {}}
         self.latency: dict[str, list[float]] = {"inner": [], "outer": []}
+        self.inner_latency_at_outer: list[float] = []  # the inner command waits for the outer one there
         self.arrivals: dict[str, list[float]] = {"inner": [], "outer": []}
         self.missed = {"inner": 0, "outer": 0}
         self.deadlines = {"inner": 0, "outer": 0}
@@ -471,6 +473,8 @@ class LoopStats:
         t0 = self._sent[loop].pop(k, None)
         if t0 is not None:
             self.latency[loop].append(t - t0)
+            if loop == "inner" and self.outer_steps and k % self.outer_steps == 0:
+                self.inner_latency_at_outer.append(t - t0)
         self.arrivals[loop].append(t)
 
     def deadline(self, loop: str, met: bool) -> None:
@@ -499,6 +503,8 @@ class LoopStats:
                 d["jitter_p99_ms"] = float(np.percentile(np.abs(per - self.nominal[loop] / rt_factor), 99) * 1e3)
             if rt_factor:
                 d["deadlines"], d["missed_deadlines"] = self.deadlines[loop], self.missed[loop]
+            if loop == "inner":
+                d["latency_at_outer_steps"] = pct(self.inner_latency_at_outer)
             out[loop] = d
         if rt_factor:
             out["plant_step_lateness"] = pct(self.lateness)

@@ -155,6 +155,38 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
     return rc
 
 
+def group_main(roles: list[str], argv: list[str]) -> int:
+    """Several controller nodes in one process and one EventsExecutor (``--group``): the same nodes, with the same
+    ``--ros-args`` each, as a component container holds them. A message between two of them (omega_v_cmd from the
+    outer node to the inner one) is delivered in the process, without waking another one."""
+    init_keeping_context(argv)
+    nodes: list[Any] = []
+    rc = EXIT_OK
+    name = "+".join(roles)
+    try:
+        executor = EventsExecutor()
+        for role in roles:
+            nodes.append(NODE_CLASSES[role]())
+            executor.add_node(nodes[-1])
+        freeze_heap()
+        raise_priority()
+        spin_until(executor, lambda: False)
+    except ScenarioError as exc:
+        print(f"f18_{name}: parameter refused: {exc}", file=sys.stderr)
+        rc = EXIT_REJECTED
+    except (KeyboardInterrupt, ExternalShutdownException):
+        rc = EXIT_OK
+    except Exception:  # noqa: BLE001 - a crash is an internal error with its traceback, never a silent exit
+        traceback.print_exc()
+        rc = EXIT_INTERNAL
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown()
+        _report_rss(name)
+    return rc
+
+
 def _report_rss(role: str) -> None:
     """One line for scripts/bench.py: this process's peak resident set size."""
     import resource

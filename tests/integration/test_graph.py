@@ -138,9 +138,9 @@ def test_replayed_and_rerecorded_bag_holds_the_same_messages(composed, tmp_path)
         assert all(x == y for x, y in zip(sorted(a[t], key=key), sorted(b[t], key=key))), t
 
 
-def _launch(tmp_path, tag, extra):
+def _launch(tmp_path, tag, extra, args=()):
     cmd = [sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--set", "duration_s=2",
-           "--bag-dir", str(tmp_path / tag), "--timeout", "120"] + sum((["--set", s] for s in extra), [])
+           "--bag-dir", str(tmp_path / tag), "--timeout", "120"] + sum((["--set", s] for s in extra), []) + list(args)
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
@@ -248,4 +248,19 @@ def test_bad_rt_priority_is_refused_before_anything_starts(tmp_path):
                         "--rt-priority", "100", "--bag-dir", str(tmp_path)], capture_output=True, text=True,
                        timeout=60)
     assert r.returncode == 2 and "--rt-priority = 100 is out of range" in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_grouped_controllers_equal_core(tmp_path):
+    """--group outer,inner: the two controller nodes in one process (omega_v_cmd stays in it), the plant, the
+    reference and the recorder in theirs; still bit for bit the core's run."""
+    out = _check_launch(_launch(tmp_path, "g", SETTING, ["--group", "inner,outer"]), tmp_path, "g", SETTING)
+    assert "outer+inner in one process" in out
+
+
+@pytest.mark.parametrize("group", ["outer", "outer,plant", "inner,inner", "outer,recorder"])
+def test_bad_group_is_refused_before_anything_starts(tmp_path, group):
+    r = subprocess.run([sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--group", group,
+                        "--bag-dir", str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and f"--group = '{group}' is out of range" in r.stderr
     assert list(tmp_path.iterdir()) == []
