@@ -259,7 +259,8 @@ def _launch(extra: list[str], bag_dir: Path, duration_s: float) -> dict:
         if m:
             rss[log.stem] = int(m[-1]) / 1024
     mcap = next(bag.glob("*.mcap"))
-    return {"rc": r.returncode, "launch_wall_s": wall, "host_steal_pct": steal_pct(j0, j1), "stats": c.loop_stats, "counts": c.counts,
+    return {"rc": r.returncode, "launch_wall_s": wall, "host_steal_pct": steal_pct(j0, j1), "stats": c.loop_stats,
+            "counts": c.counts,
             "bag_bytes": mcap.stat().st_size, "end": c.end_state, "rss_mb": rss,
             "expected": json.loads(c.metadata.get("f18_sil.end", {}).get("counts", "{}"))}
 
