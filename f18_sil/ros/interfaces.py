@@ -197,12 +197,6 @@ def odometry_from_values(t_ns: int, v: Sequence[float]) -> Odometry:
     return o
 
 
-def odometry_msg(t_ns: int, x: Sequence[float], theta_phi_psi: tuple[float, float, float],
-                 body_velocity: tuple[float, float, float]) -> Odometry:
-    """Pose in map_ned (orientation: the FRD body relative to NED, yaw-pitch-roll), body twist in base_link_frd."""
-    return odometry_from_values(t_ns, odometry_values(x, theta_phi_psi, body_velocity))
-
-
 def vector3_msg(t_ns: int, v: Sequence[float]) -> Vector3Stamped:
     m = Vector3Stamped()
     to_time_msg(t_ns, m.header.stamp)

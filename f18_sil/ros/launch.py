@@ -192,7 +192,7 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
     try:
         for role in ROLES:
             if role in group and group[0] in procs:
-                procs[role] = procs[group[0]]  # the group's process, started with its first role
+                procs[role] = procs[group[0]]  # the group's process, started with its first role (same order)
                 continue
             name = "+".join(group) if role in group else role
             logs[name] = open(log_dir / f"{name}.log", "w")
@@ -204,8 +204,6 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
                                            env=dict(env, F18_RT_PRIORITY=str(prio)), stdout=logs[name],
                                            stderr=subprocess.STDOUT, start_new_session=True,
                                            preexec_fn=_die_with_parent)
-            if role in group:
-                procs[group[0]] = procs[role]
         deadline = time.monotonic() + timeout_s
         plant_rc = None
         while plant_rc is None:

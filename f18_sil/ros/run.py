@@ -108,35 +108,35 @@ def raise_priority() -> int:
 
 
 def node_main(role: str, argv: list[str] | None = None) -> int:
+    """One node's process, as ``ros2 run`` starts it (a controller node: :func:`group_main` of that one role)."""
     argv = sys.argv if argv is None else argv
+    if role != "plant":
+        return group_main([role], argv)
     init_keeping_context(argv)
     node = None
     rc = EXIT_OK
     try:
-        node = NODE_CLASSES[role]()
+        node = PlantNode()
         executor = EventsExecutor()
         executor.add_node(node)
         freeze_heap()
         raise_priority()
-        if isinstance(node, PlantNode):
-            spin_until(executor, lambda: node.end_state is not None, plant=node)
-            # let the readers (the recorder above all) acknowledge the last messages; one budget for all, short
-            # after an abort, when a reader may be the node that died (a dead reader never acknowledges)
-            deadline = time.monotonic() + (5.0 if node.end_state == "COMPLETED" else 1.0)
-            for pub in (node.pub_status, node.pub_state, node.pub_clock):
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    break
-                pub.wait_for_all_acked(rclpy.duration.Duration(seconds=left))
-            rc = EXIT_OK if node.end_state == "COMPLETED" else EXIT_ABORTED
-        else:
-            spin_until(executor, lambda: False)
+        spin_until(executor, lambda: node.end_state is not None, plant=node)
+        # let the readers (the recorder above all) acknowledge the last messages; one budget for all, short after
+        # an abort, when a reader may be the node that died (a dead reader never acknowledges)
+        deadline = time.monotonic() + (5.0 if node.end_state == "COMPLETED" else 1.0)
+        for pub in (node.pub_status, node.pub_state, node.pub_clock):
+            left = deadline - time.monotonic()
+            if left <= 0:
+                break
+            pub.wait_for_all_acked(rclpy.duration.Duration(seconds=left))
+        rc = EXIT_OK if node.end_state == "COMPLETED" else EXIT_ABORTED
     except ScenarioError as exc:
         print(f"f18_{role}: parameter refused: {exc}", file=sys.stderr)
         rc = EXIT_REJECTED
     except (KeyboardInterrupt, ExternalShutdownException):
         rc = EXIT_OK
-        if isinstance(node, PlantNode) and node.end_state is None:  # stopped mid-run: say so, on the record
+        if node is not None and node.end_state is None:  # stopped mid-run: say so, on the record
             rc = EXIT_ABORTED
             try:
                 node._finish("ABORTED", f"interrupted at step {node.stepper.k} (SIGINT/SIGTERM: stopped by the "
@@ -156,9 +156,10 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
 
 
 def group_main(roles: list[str], argv: list[str]) -> int:
-    """Several controller nodes in one process and one EventsExecutor (``--group``): the same nodes, with the same
-    ``--ros-args`` each, as a component container holds them. A message between two of them (omega_v_cmd from the
-    outer node to the inner one) is delivered in the process, without waking another one."""
+    """Controller nodes in one process and one EventsExecutor: one (a node's own process) or several (``--group``:
+    the same nodes, with the same ``--ros-args`` each, as a component container holds them; a message between two
+    of them, omega_v_cmd from the outer node to the inner one, is delivered in the process without waking another
+    one). They spin until SIGINT/SIGTERM."""
     init_keeping_context(argv)
     nodes: list[Any] = []
     rc = EXIT_OK
