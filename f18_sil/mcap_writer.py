@@ -10,7 +10,7 @@ summary CRCs, no data-section CRC. Only the message path is its own:
 * the open chunk is one ``bytearray``; a message record is its 31-byte head (one ``struct`` call) and the data;
 * each channel's message index is a flat list (log time, offset, ...), packed with one ``struct`` call at the end of
   the chunk;
-* statistics are plain integers.
+* the file's statistics are derived at the end: counts per channel as they come, the time range from the chunks.
 
 Every other record (header, schema, channel, metadata, chunk index, statistics, summary offsets, footer, data end) is
 written by mcap's own record classes. tests/unit/test_mcap_writer.py holds the output byte-identical to
@@ -58,11 +58,7 @@ class FastMcapWriter:
         self._channels: dict[int, Channel] = {}
         self._chunk_indexes: list[ChunkIndex] = []
         self._metadata_indexes: list[MetadataIndex] = []
-        self._channel_counts: dict[int, int] = {}
-        self._message_count = 0
-        self._start_time = 0
-        self._end_time = 0
-        self._chunk_count = 0
+        self._channel_counts: dict[int, int] = {}  # the file's message count and time range come from the chunks
         self._metadata_count = 0
         self._new_chunk()
 
@@ -112,14 +108,6 @@ class FastMcapWriter:
 
     # -- the message path -----------------------------------------------------------------------------------------
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int = 0) -> None:
-        if self._message_count:
-            if log_time < self._start_time:
-                self._start_time = log_time
-        else:
-            self._start_time = log_time
-        if log_time > self._end_time:
-            self._end_time = log_time
-        self._message_count += 1
         counts = self._channel_counts
         counts[channel_id] = counts.get(channel_id, 0) + 1
         if self._chunk_messages:
@@ -148,7 +136,6 @@ class FastMcapWriter:
     def _finish_chunk(self) -> None:
         if not self._chunk_messages:
             return
-        self._chunk_count += 1
         raw = bytes(self._chunk)
         data = self._compress(raw) if self._compress else raw
         comp = self._compression.encode()
@@ -192,10 +179,13 @@ class FastMcapWriter:
             offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + g,
                                          group_length=sb.count - g))
 
+        # every message is in a chunk: the file's time range is the chunks' (mcap's Writer tracks it per message)
+        chunks = self._chunk_indexes
         stats = Statistics(attachment_count=0, channel_count=len(self._channels),
-                           channel_message_counts=dict(self._channel_counts), chunk_count=self._chunk_count,
-                           message_count=self._message_count, metadata_count=self._metadata_count,
-                           message_start_time=self._start_time, message_end_time=self._end_time,
+                           channel_message_counts=dict(self._channel_counts), chunk_count=len(chunks),
+                           message_count=sum(self._channel_counts.values()), metadata_count=self._metadata_count,
+                           message_start_time=min((c.message_start_time for c in chunks), default=0),
+                           message_end_time=max((c.message_end_time for c in chunks), default=0),
                            schema_count=len(self._schemas))
         group(Opcode.SCHEMA, self._schemas.values())
         group(Opcode.CHANNEL, self._channels.values())

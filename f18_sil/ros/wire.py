@@ -108,12 +108,11 @@ class StampedWire:
         if (struct.unpack_from("<iI", t, 4) != (123, 456_789_012) or min(offsets, default=12) < 12
                 or any(t.find(struct.pack("<d", v), o + 1) >= 0 for v, o in zip(probe, offsets))):
             raise RuntimeError(f"{name}: cannot locate the stamp and values in the CDR template")
+        # ``end``: the content's length, which is what a typed publish puts on the wire and what encode writes
+        # (rclpy's serialize_message may append more, and readers such as rosbags refuse a longer message)
         self.end, spans = significant(t, typ)
         if self.end % 4:
             raise RuntimeError(f"{name}: a content of {self.end} bytes would need CDR end padding")
-        # what a typed publish puts on the wire: the content alone (rclpy's serialize_message may append more, and
-        # readers such as rosbags refuse a message longer than its content)
-        self.size = self.end
         self.offsets = offsets
         slots = [(4, 12)] + [(o, o + 8) for o in offsets]
         # the fixed spans: everything significant except the stamp and the values
