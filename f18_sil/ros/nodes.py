@@ -2,7 +2,8 @@
 
 Lockstep protocol: the plant owns time and publishes only what a controller needs, when it needs it. At every inner
 step k (k % n_inner == 0) it publishes ``state``: a block with one row per plant step since the previous inner step,
-the last row being x(k). At every outer step it publishes ``/clock`` and ``odom``. The reference runs one outer
+the last row being x(k). At every outer step it publishes ``/clock`` and ``odom``, once the commands of that step
+arrived (they are off the critical path; see PlantNode._publish_clock_odom). The reference runs one outer
 period ahead: on ``/clock(k)`` it publishes the ``reference`` block of the next outer period (at k = 0 the first two),
 so the outer law never waits for it. At outer steps the outer law answers ``state(k)`` + the reference row k with
 ``omega_v_cmd(k)`` and ``thrust_rate_cmd(k)``; at inner steps the inner law answers ``state(k)`` (+ ``omega_v_cmd(k)``
@@ -196,6 +197,7 @@ class PlantNode(F18Node):
         self._t_ready: float | None = None
         self.delta = np.zeros(3)
         self.thrust_rate = 0.0
+        self._clock_due_k = -1  # the outer step whose /clock and odom are still to go out (-1: none)
         self.delta_by_k: dict[int, np.ndarray] = {}
         self.tdot_by_k: dict[int, float] = {}
         self.started = False
@@ -266,6 +268,8 @@ class PlantNode(F18Node):
         self.delta_by_k[k] = np.array(got[1], dtype=float)
         self.stats.arrived("inner", k, time.monotonic())
         self._t_last_progress = time.monotonic()
+        if 0 <= self._clock_due_k <= k:
+            self._publish_clock_odom()
         if self.rt_factor == 0.0:
             self._try_advance()
 
@@ -364,6 +368,7 @@ class PlantNode(F18Node):
         (fast engine). A step that fails a check is taken again alone by :meth:`_step`, which words the failure."""
         if self._inside is None or n <= 1:
             return self._step(k)
+        self._publish_clock_odom()
         j, status = self.stepper.step_rows(self.delta, self.thrust_rate, self._inside.env, self.inject_nan_k,
                                            self._rows, self._n_rows, n)
         self._n_rows += j
@@ -373,6 +378,7 @@ class PlantNode(F18Node):
 
     def _step(self, k: int) -> bool:
         """The plant step from k with the commands in force, and what it publishes; False when the run ended."""
+        self._publish_clock_odom()  # before the state leaves step k (when the command came late or not at all)
         status = 1
         if self._inside is not None and k < self.n_steps:
             # compiled: the checks, the step and the row in one call; a failure is worded by the reference checks
@@ -408,8 +414,9 @@ class PlantNode(F18Node):
 
     def _publish_ticks(self) -> bool:
         """At inner steps (and the last) the state block; at outer steps (and the last) the outer state row,
-        /clock and odom. The longest chain goes first: outer_state (outer, then inner), then state (inner), then
-        /clock (the reference, which runs a period ahead) and odom (tools)."""
+        /clock and odom. The longest chain goes first: outer_state (outer, then inner), then state (inner); /clock
+        (the reference, which runs a period ahead) and odom (tools) wait for the step's commands
+        (:meth:`_publish_clock_odom`), except at the first and the last step."""
         k = self.stepper.k
         t_ns = k * self.dt_ns
         last = k >= self.n_steps
@@ -419,21 +426,35 @@ class PlantNode(F18Node):
                 self.pub_outer_state.publish(self.outer_state_wire.encode(self._rows[self._n_rows - 1]))
             self.pub_state.publish(self.state_wire.encode(self._rows[:self._n_rows]))
             self._n_rows = 0
-        if outer_tick:
-            self.pub_clock.publish(self.clock_wire.encode(t_ns))
         now = time.monotonic()
         if k % self.n_inner == 0:
             self.stats.sent("inner", k, now)
         if k % self.n_outer == 0:
             self.stats.sent("outer", k, now)
         if outer_tick:
-            x = self.stepper.x
-            th, ph = euler_angles(x[4], x[5], x[6], x[7], x[8])
-            psi = body_yaw(x[4], x[5], x[6], x[7], x[8])
-            V, a, b = x[3], x[7], x[8]
-            body_v = (V * math.cos(a) * math.cos(b), V * math.sin(b), V * math.sin(a) * math.cos(b))
-            self.pub_odom.publish(self.odom_wire.encode(t_ns, itf.odometry_values(x, (th, ph, psi), body_v)))
+            self._clock_due_k = k
+            if k == 0 or last:  # the reference's first blocks answer /clock(0); at the end no command comes
+                self._publish_clock_odom()
         return True
+
+    def _publish_clock_odom(self) -> None:
+        """/clock and odom of the outer step k reached last (:meth:`_publish_ticks`), published once the commands
+        of step k arrived, or before the plant leaves step k, whichever comes first. Both are off the critical path
+        (the reference answers /clock a period ahead; odom is for tools), and their readers (the reference, every
+        node's sim-time TimeSource, the recorder) would otherwise wake while the outer and inner laws compute:
+        in real time that was the inner latency at outer steps, and so the period p99."""
+        k = self._clock_due_k
+        if k < 0:
+            return
+        self._clock_due_k = -1
+        t_ns = k * self.dt_ns
+        self.pub_clock.publish(self.clock_wire.encode(t_ns))
+        x = self.stepper.x
+        th, ph = euler_angles(x[4], x[5], x[6], x[7], x[8])
+        psi = body_yaw(x[4], x[5], x[6], x[7], x[8])
+        V, a, b = x[3], x[7], x[8]
+        body_v = (V * math.cos(a) * math.cos(b), V * math.sin(b), V * math.sin(a) * math.cos(b))
+        self.pub_odom.publish(self.odom_wire.encode(t_ns, itf.odometry_values(x, (th, ph, psi), body_v)))
 
     def _status(self, state: str, reason: str) -> None:
         s = itf.TOPICS["run_status"][0]()
@@ -446,6 +467,7 @@ class PlantNode(F18Node):
         self.pub_status.publish(s)
 
     def _finish(self, state: str, reason: str) -> None:
+        self._publish_clock_odom()
         self.end_state, self.end_reason = state, reason
         self._status(state, reason)
         (self.get_logger().info if state == "COMPLETED" else self.get_logger().error)(f"{state}: {reason}")

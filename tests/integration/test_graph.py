@@ -79,6 +79,36 @@ def test_bag_topics_counts_and_stamps(composed):
     assert np.all(np.diff(sorted(stamps["/f18/reference"])) == 20_000_000) and stamps["/f18/reference"][0] == 0
 
 
+def test_odom_and_clock_hold_their_own_step(composed):
+    """/clock and odom of an outer step go out once that step's commands arrived (PlantNode._publish_clock_odom),
+    while the plant is still at that step: each holds the state of its own stamp, not of a later step. Independent
+    check: position and body rates against the state rows, speed against |body velocity|, all to 1e-12."""
+    from rclpy.serialization import deserialize_message
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+
+    from f18_sil.ros.replay import iter_raw
+
+    c = composed["bag"]
+    x = c.series["x"]
+    odom, clock = [], []
+    for topic, _, _, raw in iter_raw(c.path, ["/f18/odom", "/clock"]):
+        (odom if topic == "/f18/odom" else clock).append(raw)
+    assert len(odom) == len(clock) == 12000 // 20 + 1
+    ks = []
+    for raw in odom:
+        m = deserialize_message(raw, Odometry)
+        k = (m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec) // 1_000_000
+        p, w, v = m.pose.pose.position, m.twist.twist.angular, m.twist.twist.linear
+        np.testing.assert_allclose([p.x, p.y, p.z, w.x, w.y, w.z], x[k, [0, 1, 2, 9, 10, 11]], rtol=0, atol=1e-12)
+        assert abs(np.hypot(np.hypot(v.x, v.y), v.z) - x[k, 3]) <= 1e-12 * x[k, 3]
+        ks.append(k)
+    assert ks == list(range(0, 12001, 20))
+    clock_k = [(m.clock.sec * 1_000_000_000 + m.clock.nanosec) // 1_000_000
+               for m in (deserialize_message(r, Clock) for r in clock)]
+    assert clock_k == ks
+
+
 def test_bag_describes_itself(composed):
     c, setup = composed["bag"], composed["setup"]
     run = c.metadata["f18_sil.run"]
