@@ -8,9 +8,10 @@ with and without a recorder, no work); the graph in lockstep (multi-process and 
 wall time per inner step to the round trips the protocol needs times the bound); real time (loop periods, jitter,
 missed deadlines, latency); the recorder (messages per second, messages lost, bag size per simulated minute with
 and without zstd); memory (peak RSS per node process and of the composed process). Each graph row and the whole
-run report the host's steal time (CPU time the hypervisor gave to other tenants), which decides the real-time rows.
+run report the host's steal time (CPU time the hypervisor gave to other tenants), which decides the real-time rows;
+with ``--max-steal PCT`` each graph row first waits (at most ``--max-wait`` s) for a host that steals at most PCT%.
 
-Usage: python scripts/bench.py [--quick] [--out docs/bench.json]
+Usage: python scripts/bench.py [--quick] [--out docs/bench.json] [--max-steal PCT [--max-wait S]]
 """
 
 from __future__ import annotations
@@ -242,6 +243,37 @@ def steal_pct(before: tuple[int, int], after: tuple[int, int]) -> float | None:
     return 100.0 * (after[0] - before[0]) / total if total > 0 else None
 
 
+BUSY = "import time\nend = time.monotonic() + {s}\nwhile time.monotonic() < end:\n    pass\n"
+
+
+def probe_steal(seconds: float = 5.0) -> float | None:
+    """The host's steal over ``seconds`` with every core busy (a busy loop per core): the share of CPU time a row
+    starting now would lose. An idle VM shows little steal whatever the host does, hence the load."""
+    j0 = cpu_jiffies()
+    procs = [subprocess.Popen([sys.executable, "-c", BUSY.format(s=seconds)]) for _ in range(os.cpu_count() or 1)]
+    for p in procs:
+        p.wait()
+    return steal_pct(j0, cpu_jiffies())
+
+
+def wait_for_quiet_host(max_steal_pct: float | None, max_wait_s: float) -> dict:
+    """With ``--max-steal``: probe until the host's steal is at most ``max_steal_pct``, for at most ``max_wait_s``;
+    the row then runs anyway and says so. Without it: nothing (the row still reports the steal during it)."""
+    if max_steal_pct is None:
+        return {}
+    t0 = time.monotonic()
+    while True:
+        p = probe_steal()
+        waited = time.monotonic() - t0
+        if p is None or p <= max_steal_pct or waited >= max_wait_s:
+            out = {"steal_probe_pct": p, "waited_for_quiet_host_s": round(waited, 1),
+                   "quiet_host": p is None or p <= max_steal_pct}
+            print(f"  host steal probe {p if p is None else round(p, 1)}% after {waited:.0f} s "
+                  f"({'quiet' if out['quiet_host'] else f'above {max_steal_pct:g}%, running anyway'})", flush=True)
+            return out
+        time.sleep(min(25.0, max(0.0, max_wait_s - waited)))
+
+
 def _launch(extra: list[str], bag_dir: Path, duration_s: float) -> dict:
     cmd = [sys.executable, "-m", "f18_sil.cli", "launch", CASE, "--set", f"duration_s={duration_s}",
            "--bag-dir", str(bag_dir), "--no-plots"] + extra
@@ -265,7 +297,8 @@ def _launch(extra: list[str], bag_dir: Path, duration_s: float) -> dict:
             "expected": json.loads(c.metadata.get("f18_sil.end", {}).get("counts", "{}"))}
 
 
-def graph_rows(duration_s: float, bound_us: dict, work: Path) -> list[dict]:
+def graph_rows(duration_s: float, bound_us: dict, work: Path, max_steal_pct: float | None = None,
+               max_wait_s: float = 600.0) -> list[dict]:
     from f18_sil.ros.run import expected_counts
 
     rows = []
@@ -286,6 +319,8 @@ def graph_rows(duration_s: float, bound_us: dict, work: Path) -> list[dict]:
                                     ("graph real time x1, outer+inner in one process, command delay 1 step",
                                      ["--real-time", "1", "--set", "rates.command_delay_steps=1", "--group",
                                       "outer,inner"], None)):
+        print(f"{label} ...", flush=True)
+        quiet = wait_for_quiet_host(max_steal_pct, max_wait_s)
         res = _launch(extra, work / re.sub(r"\W+", "_", label), duration_s)
         st = res["stats"]
         n_inner = int(duration_s * 500)
@@ -308,7 +343,7 @@ def graph_rows(duration_s: float, bound_us: dict, work: Path) -> list[dict]:
                "commands_produced_of_lockstep": f"{res['counts'].get('/f18/surface_cmd', 0)}/{exp['/f18/surface_cmd']}",
                "recorder_msgs_per_s": sum(res["counts"].values()) / st["wall_s"] if st.get("wall_s") else None,
                "bag_mb_per_sim_min": res["bag_bytes"] / 1e6 * 60.0 / duration_s,
-               "peak_rss_mb": res["rss_mb"], "host_steal_pct": res["host_steal_pct"]}
+               "peak_rss_mb": res["rss_mb"], "host_steal_pct": res["host_steal_pct"], **quiet}
         if bound_key and st.get("wall_s"):
             # the protocol's critical path per inner step: one plant->inner->plant round trip, plus at every 10th
             # step plant->outer->inner (one more round trip's worth of hops)
@@ -357,6 +392,8 @@ def table(rows: list[dict]) -> str:
             res += f", lost {r.get('messages_lost')}, {_f(r.get('bag_mb_per_sim_min'))} MB/sim min"
             if r.get("host_steal_pct") is not None:
                 res += f", host steal {r['host_steal_pct']:.1f}%"
+            if r.get("quiet_host") is False:
+                res += f" (started at {_f(r.get('steal_probe_pct'), '.1f')}% after waiting {r['waited_for_quiet_host_s']} s)"
         else:
             res = ", ".join(f"{k} {_f(v)}" for k, v in r.items() if k != "stage")
         lines.append((st, res, r.get("target", "")))
@@ -373,7 +410,16 @@ def main() -> int:
     ap.add_argument("--out", default=str(ROOT / "docs" / "bench.json"))
     ap.add_argument("--batch", type=int, default=None, metavar="N",
                     help="runs in the batch campaign row (default 1000; --quick: 40)")
+    ap.add_argument("--max-steal", type=float, default=None, metavar="PCT",
+                    help="before each graph row, wait until a 5 s probe with every core busy shows at most PCT%% "
+                         "host steal (a VM shared with other tenants); default: run at once")
+    ap.add_argument("--max-wait", type=float, default=600.0, metavar="S",
+                    help="with --max-steal: the longest wait per row, then the row runs anyway (default 600)")
     args = ap.parse_args()
+    if args.max_steal is not None and not 0.0 <= args.max_steal <= 100.0:
+        ap.error(f"--max-steal = {args.max_steal:g} is out of range; allowed: [0, 100] (percent)")
+    if not 0.0 <= args.max_wait <= 86400.0:
+        ap.error(f"--max-wait = {args.max_wait:g} is out of range; allowed: [0, 86400] (seconds)")
     args.batch = args.batch or (40 if args.quick else 1000)
     core_s, graph_s, n_rt = (10.0, 5.0, 500) if args.quick else (80.0, 80.0, 3000)
     from f18_sil.ros.launch import domain_lease
@@ -387,7 +433,7 @@ def main() -> int:
     import tempfile
 
     with tempfile.TemporaryDirectory(prefix="f18-bench-") as work:
-        rows += graph_rows(graph_s, bounds, Path(work))
+        rows += graph_rows(graph_s, bounds, Path(work), args.max_steal, args.max_wait)
     rows += batch_rows(args.batch, core_s)
     rows.append({"stage": "this process", "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024})
     out = {"machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
