@@ -611,7 +611,9 @@ class OuterNode(F18Node):
         self.thrust_wire = BlockWire("thrust_rate_cmd", labelled=True, rows=(1,))
         self.outer_state_wire = BlockWire("outer_state", labelled=True, rows=(1,))
         self._sub("outer_state", self._on_state, raw=True)
-        self._sub("reference", self._on_reference)
+        last_block = self.n_steps + 1 - (self.n_steps // self.n_outer) * self.n_outer
+        self.ref_wire = BlockWire("reference", rows=(self.n_outer, last_block))
+        self._sub("reference", self._on_reference, raw=True)
         self.states: dict[int, np.ndarray] = {}
         self.refs: dict[int, Any] = {}
         self.next_k = 0
@@ -623,8 +625,8 @@ class OuterNode(F18Node):
             self.states[k] = row.copy()
             self._run()
 
-    def _on_reference(self, msg) -> None:  # type: ignore[no-untyped-def]
-        row = itf.rows_of(msg)[0]  # a block starts at an outer step
+    def _on_reference(self, raw: bytes) -> None:
+        row = self.ref_wire.read(raw)[0].copy()  # a block starts at an outer step
         k = int(row[1])
         if k % self.n_outer == 0 and k >= self.next_k:
             self.refs[k] = _reference_from(row)
