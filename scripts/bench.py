@@ -324,8 +324,12 @@ def graph_rows(duration_s: float, bound_us: dict, work: Path, max_steal_pct: flo
         res = _launch(extra, work / re.sub(r"\W+", "_", label), duration_s)
         st = res["stats"]
         n_inner = int(duration_s * 500)
-        # a run that ended early is compared with the steps it reached, not with the planned ones
-        exp = expected_counts(min(duration_s, st.get("sim_s") or duration_s), 1000, 500, 50)
+        # a run that ended early is compared with the steps it reached, not with the planned ones; an abort at step
+        # k publishes no final partial block (that is the last step's), so count the whole outer periods up to k
+        n_end = int(round(min(duration_s, st.get("sim_s") or duration_s) * 1000))
+        if res["end"] != "COMPLETED":
+            n_end -= n_end % 20
+        exp = expected_counts(n_end / 1000, 1000, 500, 50)
         row = {"stage": label, "end": res["end"], "sim_s": st.get("sim_s"), "wall_s": st.get("wall_s"),
                "real_time_factor": st.get("real_time_factor_achieved"),
                "inner_latency_p50_ms": st.get("inner", {}).get("latency", {}).get("p50_ms"),

@@ -197,7 +197,7 @@ class PlantNode(F18Node):
         self._t_ready: float | None = None
         self.delta = np.zeros(3)
         self.thrust_rate = 0.0
-        self._clock_due_k = -1  # the outer step whose /clock and odom are still to go out (-1: none)
+        self._clock_due: tuple[int, np.ndarray] | None = None  # an outer step whose /clock and odom wait: (k, x)
         self.delta_by_k: dict[int, np.ndarray] = {}
         self.tdot_by_k: dict[int, float] = {}
         self.started = False
@@ -268,7 +268,7 @@ class PlantNode(F18Node):
         self.delta_by_k[k] = np.array(got[1], dtype=float)
         self.stats.arrived("inner", k, time.monotonic())
         self._t_last_progress = time.monotonic()
-        if 0 <= self._clock_due_k <= k:
+        if self._clock_due is not None and self._clock_due[0] <= k:
             self._publish_clock_odom()
         if self.rt_factor == 0.0:
             self._try_advance()
@@ -368,7 +368,6 @@ class PlantNode(F18Node):
         (fast engine). A step that fails a check is taken again alone by :meth:`_step`, which words the failure."""
         if self._inside is None or n <= 1:
             return self._step(k)
-        self._publish_clock_odom()
         j, status = self.stepper.step_rows(self.delta, self.thrust_rate, self._inside.env, self.inject_nan_k,
                                            self._rows, self._n_rows, n)
         self._n_rows += j
@@ -378,7 +377,6 @@ class PlantNode(F18Node):
 
     def _step(self, k: int) -> bool:
         """The plant step from k with the commands in force, and what it publishes; False when the run ended."""
-        self._publish_clock_odom()  # before the state leaves step k (when the command came late or not at all)
         status = 1
         if self._inside is not None and k < self.n_steps:
             # compiled: the checks, the step and the row in one call; a failure is worded by the reference checks
@@ -426,30 +424,31 @@ class PlantNode(F18Node):
                 self.pub_outer_state.publish(self.outer_state_wire.encode(self._rows[self._n_rows - 1]))
             self.pub_state.publish(self.state_wire.encode(self._rows[:self._n_rows]))
             self._n_rows = 0
+            self._publish_clock_odom()  # an earlier outer step's, when its commands came late or not at all
         now = time.monotonic()
         if k % self.n_inner == 0:
             self.stats.sent("inner", k, now)
         if k % self.n_outer == 0:
             self.stats.sent("outer", k, now)
         if outer_tick:
-            self._clock_due_k = k
+            self._clock_due = (k, self.stepper.x.copy())
             if k == 0 or last:  # the reference's first blocks answer /clock(0); at the end no command comes
                 self._publish_clock_odom()
         return True
 
     def _publish_clock_odom(self) -> None:
-        """/clock and odom of the outer step k reached last (:meth:`_publish_ticks`), published once the commands
-        of step k arrived, or before the plant leaves step k, whichever comes first. Both are off the critical path
-        (the reference answers /clock a period ahead; odom is for tools), and their readers (the reference, every
-        node's sim-time TimeSource, the recorder) would otherwise wake while the outer and inner laws compute:
-        in real time that was the inner latency at outer steps, and so the period p99."""
-        k = self._clock_due_k
-        if k < 0:
+        """/clock and odom of the outer step k reached last (:meth:`_publish_ticks`; its state kept), published once
+        the commands of step k arrived, or after the next inner step's state, whichever comes first. Both are off
+        the critical path (the reference answers /clock a period ahead; odom is for tools), and their readers (the
+        reference, every node's sim-time TimeSource, the recorder) would otherwise wake while the outer and inner
+        laws compute: in real time that was part of the inner latency at outer steps, and so of the period p99
+        (scripts/trace_timeline.py shows where each callback runs)."""
+        if self._clock_due is None:
             return
-        self._clock_due_k = -1
+        k, x = self._clock_due
+        self._clock_due = None
         t_ns = k * self.dt_ns
         self.pub_clock.publish(self.clock_wire.encode(t_ns))
-        x = self.stepper.x
         th, ph = euler_angles(x[4], x[5], x[6], x[7], x[8])
         psi = body_yaw(x[4], x[5], x[6], x[7], x[8])
         V, a, b = x[3], x[7], x[8]
