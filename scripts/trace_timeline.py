@@ -178,13 +178,12 @@ def main() -> int:
               "n_other_inner_steps": len(others), "outer_steps": timelines(events, at_outer, window_s),
               "other_inner_steps": timelines(events, others, window_s),
               "plant_steps_per_inner_step": n_inner, "plant_steps_per_outer_step": n_outer}
-    for key, label in (("outer_steps", "at outer steps"), ("other_inner_steps", "at the other inner steps")):
-        print(f"\ntimeline {label} ({result['n_' + ('outer_steps' if key == 'outer_steps' else 'other_inner_steps')]} "
-              f"steps; median ms after the plant began publishing the step; first occurrence within "
-              f"{window_s * 1e3:.3g} ms)")
+    for key, label, n in (("outer_steps", "at outer steps", len(at_outer)),
+                          ("other_inner_steps", "at the other inner steps", len(others))):
+        print(f"\ntimeline {label} ({n} steps; median ms after the plant began publishing the step; first "
+              f"occurrence within {window_s * 1e3:.3g} ms)")
         w = max(len(t) for t in result[key])
         print(f"  {'event':<{w}}  start    end   in % of steps")
-        n = len(at_outer) if key == "outer_steps" else len(others)
         for tag, v in result[key].items():
             print(f"  {tag:<{w}}  {v['start_ms']:5.3f}  {v['end_ms']:5.3f}  {100.0 * v['n'] / max(n, 1):5.1f}")
     if args.out:
