@@ -192,8 +192,9 @@ print("RTT_US", (time.perf_counter() - t0) / n * 1e6, seen[0], flush=True)
 def skeleton_rows(n: int, domain: int) -> list[dict]:
     """The floor of any graph on rclpy with this protocol: the two messages of an inner step as raw bytes, spun as
     the graph spins (a poll period per call), with and without a recorder node reading both, and no work at all."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    env.pop("ROS_LOCALHOST_ONLY", None)
+    from f18_sil.ros.launch import child_env
+
+    env = child_env(domain)
     rows = []
     for readers in (0, 1):
         out = subprocess.run([sys.executable, "-c", SKELETON, str(n), str(readers)], env=env, capture_output=True,
@@ -205,8 +206,9 @@ def skeleton_rows(n: int, domain: int) -> list[dict]:
 
 
 def round_trip_rows(n: int, domain: int) -> list[dict]:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    env.pop("ROS_LOCALHOST_ONLY", None)
+    from f18_sil.ros.launch import child_env
+
+    env = child_env(domain)
     rows = []
     for executor in ("events", "single"):
         for where in ("one process", "two processes"):
@@ -302,7 +304,6 @@ def graph_rows(duration_s: float, bound_us: dict, work: Path, max_steal_pct: flo
     from f18_sil.ros.run import expected_counts
 
     rows = []
-    exp = expected_counts(duration_s, 1000, 500, 50)
     for label, extra, bound_key in (("graph lockstep, multi-process", [], "bound: round trip, two processes, events"),
                                     ("graph lockstep, composed", ["--composed"],
                                      "bound: round trip, one process, events"),
@@ -397,7 +398,8 @@ def table(rows: list[dict]) -> str:
             if r.get("host_steal_pct") is not None:
                 res += f", host steal {r['host_steal_pct']:.1f}%"
             if r.get("quiet_host") is False:
-                res += f" (started at {_f(r.get('steal_probe_pct'), '.1f')}% after waiting {r['waited_for_quiet_host_s']} s)"
+                res += (f" (started at {_f(r.get('steal_probe_pct'), '.1f')}% after waiting "
+                        f"{r['waited_for_quiet_host_s']} s)")
         else:
             res = ", ".join(f"{k} {_f(v)}" for k, v in r.items() if k != "stage")
         lines.append((st, res, r.get("target", "")))

@@ -86,6 +86,8 @@ class F18Node(Node):
 
         # the row counts of the state blocks: the first (k = 0), every inner period, and a shorter last one
         self.state_block_rows = (1, self.n_inner, self.n_steps % self.n_inner)
+        # the reference blocks' (ReferenceNode): one per outer period, the last one ending at the last step
+        self.reference_block_rows = (self.n_outer, self.n_steps + 1 - (self.n_steps // self.n_outer) * self.n_outer)
         self._inputs: list[Any] = []
         self._outputs: list[Any] = []  # the lockstep writers (rclpy publishers)
         self.real_time = False  # the plant's run mode, from its RUNNING status: only then are stale samples skipped
@@ -416,7 +418,6 @@ class PlantNode(F18Node):
         (the reference, which runs a period ahead) and odom (tools) wait for the step's commands
         (:meth:`_publish_clock_odom`), except at the first and the last step."""
         k = self.stepper.k
-        t_ns = k * self.dt_ns
         last = k >= self.n_steps
         outer_tick = k % self.n_outer == 0 or last
         if k % self.n_inner == 0 or last:
@@ -568,8 +569,7 @@ class ReferenceNode(F18Node):
         self.next_block = 0
         self.n_blocks = self.n_steps // self.n_outer + 1
         self.pub_ref = self._pub("reference")
-        last_block = self.n_steps + 1 - (self.n_blocks - 1) * self.n_outer
-        self.ref_wire = BlockWire("reference", rows=(self.n_outer, last_block))
+        self.ref_wire = BlockWire("reference", rows=self.reference_block_rows)
         self.clock_wire = ClockWire()
         self._sub("/clock", self._on_clock, raw=True)
 
@@ -610,8 +610,7 @@ class OuterNode(F18Node):
         self.thrust_wire = BlockWire("thrust_rate_cmd", labelled=True, rows=(1,))
         self.outer_state_wire = BlockWire("outer_state", labelled=True, rows=(1,))
         self._sub("outer_state", self._on_state, raw=True)
-        last_block = self.n_steps + 1 - (self.n_steps // self.n_outer) * self.n_outer
-        self.ref_wire = BlockWire("reference", rows=(self.n_outer, last_block))
+        self.ref_wire = BlockWire("reference", rows=self.reference_block_rows)
         self._sub("reference", self._on_reference, raw=True)
         self.states: dict[int, np.ndarray] = {}
         self.refs: dict[int, Any] = {}

@@ -87,6 +87,7 @@ def test_odom_and_clock_hold_their_own_step(composed):
     from nav_msgs.msg import Odometry
     from rosgraph_msgs.msg import Clock
 
+    from f18_sil.ros import interfaces as itf
     from f18_sil.ros.replay import iter_raw
 
     c = composed["bag"]
@@ -98,14 +99,13 @@ def test_odom_and_clock_hold_their_own_step(composed):
     ks = []
     for raw in odom:
         m = deserialize_message(raw, Odometry)
-        k = (m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec) // 1_000_000
+        k = itf.from_time_msg(m.header.stamp) // 1_000_000
         p, w, v = m.pose.pose.position, m.twist.twist.angular, m.twist.twist.linear
         np.testing.assert_allclose([p.x, p.y, p.z, w.x, w.y, w.z], x[k, [0, 1, 2, 9, 10, 11]], rtol=0, atol=1e-12)
         assert abs(np.hypot(np.hypot(v.x, v.y), v.z) - x[k, 3]) <= 1e-12 * x[k, 3]
         ks.append(k)
     assert ks == list(range(0, 12001, 20))
-    clock_k = [(m.clock.sec * 1_000_000_000 + m.clock.nanosec) // 1_000_000
-               for m in (deserialize_message(r, Clock) for r in clock)]
+    clock_k = [itf.from_time_msg(deserialize_message(r, Clock).clock) // 1_000_000 for r in clock]
     assert clock_k == ks
 
 
