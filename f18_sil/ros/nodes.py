@@ -28,6 +28,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from array import array
 from typing import Any
 
 import numpy as np
@@ -481,12 +482,15 @@ class LoopStats:
         self.nominal = {"inner": inner_period_s, "outer": outer_period_s}
         self.outer_steps = outer_steps  # plant steps per outer period: the inner latency at those steps is kept apart
         self._sent: dict[str, dict[int, float]] = {"inner": {}, "outer": {}}
-        self.latency: dict[str, list[float]] = {"inner": [], "outer": []}
-        self.inner_latency_at_outer: list[float] = []  # the inner command waits for the outer one there
-        self.arrivals: dict[str, list[float]] = {"inner": [], "outer": []}
+        # doubles in arrays, 8 bytes a sample (a list holds a 24-byte float object per sample besides its pointer):
+        # a 3600 s real-time run keeps 7.7 million samples (the plant's lateness at 1 kHz, latency and arrival per
+        # command), 64 MB instead of 248 MB (measured with tracemalloc)
+        self.latency: dict[str, array] = {"inner": array("d"), "outer": array("d")}
+        self.inner_latency_at_outer = array("d")  # the inner command waits for the outer one there
+        self.arrivals: dict[str, array] = {"inner": array("d"), "outer": array("d")}
         self.missed = {"inner": 0, "outer": 0}
         self.deadlines = {"inner": 0, "outer": 0}
-        self.lateness: list[float] = []
+        self.lateness = array("d")
 
     def sent(self, loop: str, k: int, t: float) -> None:
         self._sent[loop][k] = t
@@ -507,10 +511,10 @@ class LoopStats:
         self.lateness.append(s)
 
     def summary(self, wall_s: float, sim_s: float, rt_factor: float) -> dict[str, Any]:
-        def pct(v: list[float]) -> dict[str, float]:
-            if not v:
+        def pct(v: array | np.ndarray) -> dict[str, float]:
+            if not len(v):
                 return {}
-            a = np.asarray(v) * 1e3
+            a = np.asarray(v, dtype=float) * 1e3
             return {"p50_ms": float(np.percentile(a, 50)), "p99_ms": float(np.percentile(a, 99)),
                     "max_ms": float(a.max()), "n": int(a.size)}
 
@@ -518,8 +522,8 @@ class LoopStats:
                                "real_time_factor_achieved": sim_s / wall_s if wall_s > 0 else 0.0,
                                "real_time_factor_requested": rt_factor}
         for loop in ("inner", "outer"):
-            per = np.diff(self.arrivals[loop]) if len(self.arrivals[loop]) > 1 else np.array([])
-            d = {"latency": pct(self.latency[loop]), "period": pct(list(per)),
+            per = np.diff(np.asarray(self.arrivals[loop], dtype=float))
+            d = {"latency": pct(self.latency[loop]), "period": pct(per),
                  "nominal_period_ms": self.nominal[loop] / (rt_factor or 1.0) * 1e3}
             if per.size and rt_factor:
                 d["jitter_p99_ms"] = float(np.percentile(np.abs(per - self.nominal[loop] / rt_factor), 99) * 1e3)
