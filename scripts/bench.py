@@ -205,28 +205,30 @@ def skeleton_rows(n: int, domain: int) -> list[dict]:
     return rows
 
 
+def round_trip_us(where: str, executor: str, n: int, env: dict) -> float:
+    """One bare publish/subscribe round trip (``PINGPONG``), in one process or between two, mean over ``n``."""
+    if where == "one process":
+        out = subprocess.run([sys.executable, "-c", PINGPONG, "both", executor, str(n)], env=env,
+                             capture_output=True, text=True, timeout=120).stdout
+    else:
+        echo = subprocess.Popen([sys.executable, "-c", PINGPONG, "echo", executor, str(n)], env=env,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            out = subprocess.run([sys.executable, "-c", PINGPONG, "ping", executor, str(n)], env=env,
+                                 capture_output=True, text=True, timeout=120).stdout
+        finally:
+            echo.kill()
+    m = re.search(r"RTT_US ([0-9.]+)", out)
+    return float(m.group(1)) if m else float("nan")
+
+
 def round_trip_rows(n: int, domain: int) -> list[dict]:
     from f18_sil.ros.launch import child_env
 
     env = child_env(domain)
-    rows = []
-    for executor in ("events", "single"):
-        for where in ("one process", "two processes"):
-            if where == "one process":
-                out = subprocess.run([sys.executable, "-c", PINGPONG, "both", executor, str(n)], env=env,
-                                     capture_output=True, text=True, timeout=120).stdout
-            else:
-                echo = subprocess.Popen([sys.executable, "-c", PINGPONG, "echo", executor, str(n)], env=env,
-                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-                try:
-                    out = subprocess.run([sys.executable, "-c", PINGPONG, "ping", executor, str(n)], env=env,
-                                         capture_output=True, text=True, timeout=120).stdout
-                finally:
-                    echo.kill()
-            m = re.search(r"RTT_US ([0-9.]+)", out)
-            rows.append({"stage": f"bound: round trip, {where}, {executor}",
-                         "round_trip_us": float(m.group(1)) if m else float("nan"), "n": n})
-    return rows
+    return [{"stage": f"bound: round trip, {where}, {executor}",
+             "round_trip_us": round_trip_us(where, executor, n, env), "n": n}
+            for executor in ("events", "single") for where in ("one process", "two processes")]
 
 
 def cpu_jiffies() -> tuple[int, int]:
@@ -299,18 +301,27 @@ def _launch(extra: list[str], bag_dir: Path, duration_s: float) -> dict:
             "expected": json.loads(c.metadata.get("f18_sil.end", {}).get("counts", "{}"))}
 
 
-def graph_rows(duration_s: float, bound_us: dict, work: Path, max_steal_pct: float | None = None,
+def adjacent_bound_us(where: str, n: int) -> float:
+    """The bound's round trip (EventsExecutor, as the graph) measured now, beside a graph row: on a shared host the
+    round trip at the start of the bench can differ from the one a row meets minutes later (172 to 898 us across
+    processes within one evening here), and a ratio to it then says more about the host than about the graph."""
+    from f18_sil.ros.launch import child_env, domain_lease
+
+    with domain_lease() as d:
+        return round_trip_us(where, "events", n, child_env(d))
+
+
+def graph_rows(duration_s: float, n_round_trips: int, work: Path, max_steal_pct: float | None = None,
                max_wait_s: float = 600.0) -> list[dict]:
     from f18_sil.ros.run import expected_counts
 
     rows = []
-    for label, extra, bound_key in (("graph lockstep, multi-process", [], "bound: round trip, two processes, events"),
-                                    ("graph lockstep, composed", ["--composed"],
-                                     "bound: round trip, one process, events"),
-                                    ("graph lockstep, multi-process, zstd", ["--compression", "zstd"],
-                                     "bound: round trip, two processes, events"),
-                                    ("graph lockstep, outer+inner in one process", ["--group", "outer,inner"],
-                                     "bound: round trip, two processes, events"),
+    for label, extra, bound_where in (("graph lockstep, multi-process", [], "two processes"),
+                                      ("graph lockstep, composed", ["--composed"], "one process"),
+                                      ("graph lockstep, multi-process, zstd", ["--compression", "zstd"],
+                                       "two processes"),
+                                      ("graph lockstep, outer+inner in one process", ["--group", "outer,inner"],
+                                       "two processes"),
                                     ("graph real time x1, multi-process", ["--real-time", "1"], None),
                                     # the same with a computational delay of one plant step: 2 ms for each command
                                     ("graph real time x1, multi-process, command delay 1 step",
@@ -322,7 +333,11 @@ def graph_rows(duration_s: float, bound_us: dict, work: Path, max_steal_pct: flo
                                       "outer,inner"], None)):
         print(f"{label} ...", flush=True)
         quiet = wait_for_quiet_host(max_steal_pct, max_wait_s)
+        # the bound right before the row and right after it: the row's ratio takes their mean
+        bounds = [adjacent_bound_us(bound_where, n_round_trips)] if bound_where else []
         res = _launch(extra, work / re.sub(r"\W+", "_", label), duration_s)
+        if bound_where:
+            bounds.append(adjacent_bound_us(bound_where, n_round_trips))
         st = res["stats"]
         n_inner = int(duration_s * 500)
         # a run that ended early is compared with the steps it reached, not with the planned ones; an abort at step
@@ -349,11 +364,14 @@ def graph_rows(duration_s: float, bound_us: dict, work: Path, max_steal_pct: flo
                "recorder_msgs_per_s": sum(res["counts"].values()) / st["wall_s"] if st.get("wall_s") else None,
                "bag_mb_per_sim_min": res["bag_bytes"] / 1e6 * 60.0 / duration_s,
                "peak_rss_mb": res["rss_mb"], "host_steal_pct": res["host_steal_pct"], **quiet}
-        if bound_key and st.get("wall_s"):
+        if bound_where and st.get("wall_s"):
             # the protocol's critical path per inner step: one plant->inner->plant round trip, plus at every 10th
             # step plant->outer->inner (one more round trip's worth of hops)
             trips = n_inner * 1.1
-            row["ratio_to_bound"] = st["wall_s"] / (trips * bound_us[bound_key] * 1e-6)
+            bound_us = sum(bounds) / len(bounds)
+            row.update({"bound": f"round trip, {bound_where}, events", "bound_round_trip_us_before": bounds[0],
+                        "bound_round_trip_us_after": bounds[1], "bound_round_trip_us": bound_us,
+                        "ratio_to_bound": st["wall_s"] / (trips * bound_us * 1e-6)})
             row["target"] = ">= 25x real time" if "composed" in label else ">= 5x real time, <= 1.5x bound"
         if "real time" in label:
             inner = st.get("inner", {})
@@ -388,7 +406,8 @@ def table(rows: list[dict]) -> str:
         elif st.startswith("graph"):
             res = f"{r.get('end')}, x{_f(r.get('real_time_factor'))} real time"
             if "ratio_to_bound" in r:
-                res += f", {_f(r['ratio_to_bound'])}x bound"
+                res += (f", {_f(r['ratio_to_bound'])}x bound (round trip {_f(r['bound_round_trip_us_before'])}/"
+                        f"{_f(r['bound_round_trip_us_after'])} us before/after)")
             res += f", inner latency p50/p99 {_f(r.get('inner_latency_p50_ms'))}/{_f(r.get('inner_latency_p99_ms'))} ms"
             if "missed_inner" in r:
                 res += (f", missed {r['missed_inner']}/{r['deadlines_inner']} inner, "
@@ -433,13 +452,15 @@ def main() -> int:
     rows = core_rows(core_s)
     j0 = cpu_jiffies()
     with domain_lease() as d:
+        if args.max_steal is not None:
+            print("bound and floor rows ...", flush=True)
+            wait_for_quiet_host(args.max_steal, args.max_wait)
         rows += round_trip_rows(n_rt, d)
         rows += skeleton_rows(10 * n_rt, d)
-    bounds = {r["stage"]: r["round_trip_us"] for r in rows if "round_trip_us" in r}
     import tempfile
 
     with tempfile.TemporaryDirectory(prefix="f18-bench-") as work:
-        rows += graph_rows(graph_s, bounds, Path(work), args.max_steal, args.max_wait)
+        rows += graph_rows(graph_s, n_rt, Path(work), args.max_steal, args.max_wait)
     rows += batch_rows(args.batch, core_s)
     rows.append({"stage": "this process", "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024})
     out = {"machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
