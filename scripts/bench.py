@@ -322,15 +322,15 @@ def graph_rows(duration_s: float, n_round_trips: int, work: Path, max_steal_pct:
                                        "two processes"),
                                       ("graph lockstep, outer+inner in one process", ["--group", "outer,inner"],
                                        "two processes"),
-                                    ("graph real time x1, multi-process", ["--real-time", "1"], None),
-                                    # the same with a computational delay of one plant step: 2 ms for each command
-                                    ("graph real time x1, multi-process, command delay 1 step",
-                                     ["--real-time", "1", "--set", "rates.command_delay_steps=1"], None),
-                                    # the same with the outer and inner nodes in one process: omega_v_cmd, the
-                                    # extra hop of the outer steps, stays in that process
-                                    ("graph real time x1, outer+inner in one process, command delay 1 step",
-                                     ["--real-time", "1", "--set", "rates.command_delay_steps=1", "--group",
-                                      "outer,inner"], None)):
+                                      ("graph real time x1, multi-process", ["--real-time", "1"], None),
+                                      # the same with a computational delay of one plant step: 2 ms for each command
+                                      ("graph real time x1, multi-process, command delay 1 step",
+                                       ["--real-time", "1", "--set", "rates.command_delay_steps=1"], None),
+                                      # the same with the outer and inner nodes in one process: omega_v_cmd, the
+                                      # extra hop of the outer steps, stays in that process
+                                      ("graph real time x1, outer+inner in one process, command delay 1 step",
+                                       ["--real-time", "1", "--set", "rates.command_delay_steps=1", "--group",
+                                        "outer,inner"], None)):
         print(f"{label} ...", flush=True)
         quiet = wait_for_quiet_host(max_steal_pct, max_wait_s)
         # the bound right before the row and right after it: the row's ratio takes their mean
