@@ -303,7 +303,7 @@ def _launch(extra: list[str], bag_dir: Path, duration_s: float) -> dict:
 
 def adjacent_bound_us(where: str, n: int) -> float:
     """The bound's round trip (EventsExecutor, as the graph) measured now, beside a graph row: on a shared host the
-    round trip at the start of the bench can differ from the one a row meets minutes later (172 to 898 us across
+    round trip at the start of the bench can differ from the one a row meets minutes later (195 to 898 us across
     processes within one evening here), and a ratio to it then says more about the host than about the graph."""
     from f18_sil.ros.launch import child_env, domain_lease
 

@@ -182,7 +182,7 @@ def main() -> int:
                           ("other_inner_steps", "at the other inner steps", len(others))):
         print(f"\ntimeline {label} ({n} steps; median ms after the plant began publishing the step; first "
               f"occurrence within {window_s * 1e3:.3g} ms)")
-        w = max(len(t) for t in result[key])
+        w = max((len(t) for t in result[key]), default=len("event"))  # a run too short for one kind of step
         print(f"  {'event':<{w}}  start    end   in % of steps")
         for tag, v in result[key].items():
             print(f"  {tag:<{w}}  {v['start_ms']:5.3f}  {v['end_ms']:5.3f}  {100.0 * v['n'] / max(n, 1):5.1f}")
