@@ -17,8 +17,11 @@ Only :class:`BagError` leaves this module, whatever the file holds.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
+import os
 import re
+import stat
 import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -45,10 +48,38 @@ class BagError(F18SilError, ValueError):
         self.kind = kind
 
 
-MCAP_MAGIC = b"\x89MCAP0\r\n"
-RECORD_SIZE_LIMIT = 64 * 2**20  # the recorder writes 64 KiB chunks; nothing of ours comes near this
-MAX_BAG_BYTES = 4 * 2**30
 BAG_KINDS = ("COMPLETE", "TRUNCATED", "CORRUPT", "FOREIGN")
+
+#: Every topic of an f18-sil bag (relative to the namespace; /clock global) and its type. Test: the same as
+#: f18_sil.ros.interfaces.TOPICS (this module does not import ROS).
+BAG_TOPICS = {"/clock": "rosgraph_msgs/msg/Clock", "state": "std_msgs/msg/Float64MultiArray",
+              "outer_state": "std_msgs/msg/Float64MultiArray", "odom": "nav_msgs/msg/Odometry",
+              "reference": "std_msgs/msg/Float64MultiArray", "omega_v_cmd": "geometry_msgs/msg/Vector3Stamped",
+              "thrust_rate_cmd": "std_msgs/msg/Float64MultiArray", "surface_cmd": "sensor_msgs/msg/JointState",
+              "run_status": "std_msgs/msg/String", "ready": "std_msgs/msg/String"}
+#: The metadata records of an f18-sil bag; each carries the SHA-256 of its other entries (``sealed``), so that a
+#: truncated bag, which has no data-section CRC to check, still never yields a changed manifest.
+RUN_RECORD, END_RECORD, LOOP_STATS_RECORD = "f18_sil.run", "f18_sil.end", "f18_sil.loop_stats"
+DIGEST_KEY = "sha256"
+
+
+def _digest(entries: dict[str, str]) -> str:
+    return hashlib.sha256(json.dumps(entries, sort_keys=True, ensure_ascii=True).encode()).hexdigest()
+
+
+def sealed(entries: dict[str, str]) -> dict[str, str]:
+    """A metadata record's entries with the SHA-256 of the others (the recorder writes every record so)."""
+    if DIGEST_KEY in entries:
+        raise ValueError(f"a metadata record may not use the key {DIGEST_KEY!r}")
+    return {**entries, DIGEST_KEY: _digest(entries)}
+
+
+def _unsealed(name: str, entries: dict[str, str]) -> dict[str, str]:
+    """The entries of a sealed record; BagError (CORRUPT) when its digest is missing or wrong."""
+    rest = {k: v for k, v in entries.items() if k != DIGEST_KEY}
+    if entries.get(DIGEST_KEY) != _digest(rest):
+        raise BagError(f"metadata record {name!r}: its SHA-256 does not match its content (damaged or edited)")
+    return rest
 
 
 @dataclass
@@ -67,77 +98,79 @@ class Scan:
 
 
 def scan(bag: str | Path, namespace: str = "/f18") -> Scan:
-    """Stream the bag once and classify it (see the module text). Raises BagError only (missing file)."""
-    import struct
-    import zlib
-
-    from mcap import records as R
-    from mcap.exceptions import EndOfFile, McapError
-    from mcap.stream_reader import StreamReader, breakup_chunk
+    """Read the bag strictly once and classify it (see the module text). Raises BagError only when there is no
+    regular file to read (missing, a folder without one, a FIFO, a device, above the size limit)."""
+    from f18_sil.mcap_check import FILE_SIZE_LIMIT, open_regular, read_strict
 
     path = find_mcap(bag)
-    size = path.stat().st_size
-    if size > MAX_BAG_BYTES:
-        raise BagError(f"{path}: {size} bytes is above the {MAX_BAG_BYTES} byte limit of a bag", "FOREIGN")
-    with open(path, "rb") as f:
-        head = f.read(len(MCAP_MAGIC))
-    out = Scan(path, "FOREIGN", "", {}, {}, {}, [], 0, size)
-    if head != MCAP_MAGIC:
-        out.detail = "not an MCAP file (no MCAP magic at the start)"
+    try:
+        f, size = open_regular(path, FILE_SIZE_LIMIT)
+    except (OSError, ValueError) as exc:
+        raise BagError(f"{path}: cannot be read as a bag: {getattr(exc, 'strerror', None) or exc}",
+                       "FOREIGN") from None
+    with f:
+        r = read_strict(f, size)
+    out = Scan(path, "FOREIGN", "", r.schemas, r.channels, {}, r.messages, r.bytes_valid, size)
+    if r.stop is not None and r.stop.kind == "foreign":
+        out.detail = str(r.stop)
         return out
-    footer = False
-    problem = None
-    with open(path, "rb") as f:
-        try:
-            reader = StreamReader(f, validate_crcs=True, record_size_limit=RECORD_SIZE_LIMIT, emit_chunks=True)
-            for rec in reader.records:
-                if isinstance(rec, R.Chunk):  # messages live in chunks, each with its CRC checked here
-                    for m in breakup_chunk(rec, validate_crc=True):
-                        if isinstance(m, R.Message):
-                            if m.channel_id not in out.channels:
-                                raise ValueError(f"a message on channel {m.channel_id}, which was never declared")
-                            out.messages.append(m)
-                        elif isinstance(m, R.Channel):
-                            out.channels[m.id] = m
-                        elif isinstance(m, R.Schema):
-                            out.schemas[m.id] = m
-                elif isinstance(rec, R.Message):
-                    # the recorder writes every message into a CRC-checked chunk: one outside is damage (e.g. a
-                    # flipped opcode turning a message index into a "message")
-                    raise ValueError("a message record outside any chunk")
-                elif isinstance(rec, R.Channel):
-                    out.channels[rec.id] = rec
-                elif isinstance(rec, R.Schema):
-                    out.schemas[rec.id] = rec
-                elif isinstance(rec, R.Metadata):
-                    out.metadata[rec.name] = dict(rec.metadata)
-                elif isinstance(rec, R.Footer):
-                    footer = True
-            out.bytes_read = f.tell()
-        except EndOfFile:
-            out.bytes_read = f.tell()
-        except (McapError, ValueError, struct.error, zlib.error, UnicodeDecodeError, KeyError, IndexError,
-                OverflowError, MemoryError, TypeError, EOFError, RuntimeError) as exc:
-            # CRCValidationError is a ValueError; zstd/lz4 errors are ValueError/RuntimeError subclasses
-            out.bytes_read = f.tell()
-            if not (isinstance(exc, (struct.error, EOFError)) and out.bytes_read >= size):
-                problem = ("CORRUPT", f"{type(exc).__name__}: {exc}"[:300])
-            # else: the file ends inside a record header: truncated, not corrupt
-    is_ours = "f18_sil.run" in out.metadata and any(c.topic == f"{namespace}/state" for c in out.channels.values())
-    n = len(out.messages)
-    t_last = max((m.log_time for m in out.messages), default=0) / 1e9
-    if problem is not None:
-        out.kind, out.detail = problem[0], f"{problem[1]} (after {n} intact messages, up to t = {t_last:.3f} s)"
-    elif not is_ours:
-        out.kind = "FOREIGN"
+    n = len(r.messages)
+    t_last = max((m.log_time for m in r.messages), default=0) / 1e9
+    is_ours = RUN_RECORD in r.metadata and any(c.topic == f"{namespace}/state" for c in r.channels.values())
+    if not is_ours and r.stop is None:
         out.detail = "MCAP, but not an f18-sil bag (no f18_sil.run manifest or no state topic)"
-    elif not footer or "f18_sil.end" not in out.metadata:
+        return out
+    try:
+        if r.stop is not None and r.stop.kind == "corrupt":
+            raise BagError(str(r.stop))
+        out.metadata = {name: _unsealed(name, e) if name.startswith("f18_sil.") else e
+                        for name, e in r.metadata.items()}
+        _check_channels(r, namespace)
+        if r.complete:
+            if not r.data_crc or not r.summary_crc:
+                raise BagError("no data-section or summary CRC: the file cannot be verified (written by a tool "
+                               "other than the f18-sil recorder, or an f18-sil before 0.2)")
+            _check_summary(r)
+    except BagError as exc:
+        out.kind, out.detail = "CORRUPT", f"{exc} (after {n} intact messages, up to t = {t_last:.3f} s)"
+        return out
+    if not r.complete or END_RECORD not in out.metadata:
+        why = str(r.stop) if r.stop is not None else "no end record"
         out.kind = "TRUNCATED"
-        out.detail = (f"ends early at byte {out.bytes_read} of {size}: {n} intact messages, up to t = {t_last:.3f} s "
-                      f"({'no footer' if not footer else 'no end record'})")
+        out.detail = (f"ends early at byte {r.bytes_valid} of {size}: {n} intact messages, up to t = {t_last:.3f} s "
+                      f"({why})")
     else:
         out.kind, out.detail = "COMPLETE", f"{n} messages, up to t = {t_last:.3f} s"
     return out
+
+
+def _check_channels(r: Any, namespace: str) -> None:
+    """Every channel is a topic of ours with its own type, CDR on ros2msg schemas; BagError otherwise."""
+    ns = namespace.rstrip("/")
+    want = {(t if t.startswith("/") else f"{ns}/{t}"): typ for t, typ in BAG_TOPICS.items()}
+    for c in r.channels.values():
+        schema = r.schemas.get(c.schema_id)
+        if c.topic not in want:
+            raise BagError(f"channel {c.id}: topic {c.topic[:80]!r} is not a topic of an f18-sil bag")
+        if schema is None or schema.name != want[c.topic] or schema.encoding != "ros2msg" \
+                or c.message_encoding != "cdr":
+            raise BagError(f"channel {c.topic}: type {getattr(schema, 'name', None)!r} / "
+                           f"{c.message_encoding!r}; expected {want[c.topic]} in cdr")
+
+
+def _check_summary(r: Any) -> None:
+    """The summary repeats the data section: the same channels, and statistics that count its messages."""
+    if r.summary_channels and r.summary_channels != r.channels:
+        raise BagError("the summary's channels differ from the data section's")
+    st = r.statistics
+    if st is not None:
+        counts: dict[int, int] = {}
+        for m in r.messages:
+            counts[m.channel_id] = counts.get(m.channel_id, 0) + 1
+        if st.message_count != len(r.messages) or {k: v for k, v in st.channel_message_counts.items() if v} \
+                != counts:
+            raise BagError(f"the summary counts {st.message_count} messages, the data section holds "
+                           f"{len(r.messages)}")
 
 
 def msg_share_dirs() -> list[Path]:
@@ -245,6 +278,8 @@ class BagContents:
     loop_stats: dict[str, Any]
     kind: str = "COMPLETE"  # COMPLETE or TRUNCATED (see scan); CORRUPT and FOREIGN raise BagError
     kind_detail: str = ""
+    command_bounds: tuple | None = None  # the surface limits the run applied (None: off)
+    scenario: dict[str, Any] | None = None  # the resolved scenario of the run manifest
 
 
 @contextlib.contextmanager
@@ -260,14 +295,30 @@ def mcap_errors(path: Path) -> Iterator[None]:
 
 
 def find_mcap(bag: str | Path) -> Path:
+    """The .mcap file of a bag folder (the first, as rosbag2 names them ``<name>_0.mcap``) or the file itself;
+    only regular files (a folder, a FIFO or a looping symlink named ``*.mcap`` is not a bag)."""
+    if not str(bag) or "\0" in str(bag):
+        raise BagError(f"{str(bag)!r}: not a bag path (a folder with an .mcap, or an .mcap file)", "FOREIGN")
     p = Path(bag)
-    if p.is_dir():
-        files = sorted(p.glob("*.mcap"))
-        if not files:
-            raise BagError(f"{p}: no .mcap file in this folder")
-        return files[0]
-    if not p.is_file():
-        raise BagError(f"{p}: no such bag (a folder with an .mcap, or an .mcap file)")
+    try:
+        st = os.stat(p)
+    except OSError as exc:
+        raise BagError(f"{p}: no such bag ({exc.strerror}); allowed: a folder with an .mcap, or an .mcap "
+                       "file", "FOREIGN") from None
+    if stat.S_ISDIR(st.st_mode):
+        try:
+            names = sorted(n for n in os.listdir(p) if n.endswith(".mcap"))
+        except OSError as exc:
+            raise BagError(f"{p}: cannot be listed ({exc.strerror})", "FOREIGN") from None
+        for n in names:
+            try:
+                if stat.S_ISREG(os.stat(p / n).st_mode):
+                    return p / n
+            except OSError:
+                continue
+        raise BagError(f"{p}: no .mcap file in this folder (regular files only)", "FOREIGN")
+    if not stat.S_ISREG(st.st_mode):
+        raise BagError(f"{p}: not a regular file; allowed: a folder with an .mcap, or an .mcap file", "FOREIGN")
     return p
 
 
@@ -338,12 +389,18 @@ def _contents(s: Scan, namespace: str) -> BagContents:
                 refs.extend(array_rows(decoded).tolist())
             elif t == f"{namespace}/surface_cmd":
                 ns = decoded.header.stamp.sec * 1_000_000_000 + decoded.header.stamp.nanosec
-                surfaces.append((ns, list(decoded.position)))
+                pos = [float(v) for v in decoded.position]
+                if len(pos) != 3 or not all(np.isfinite(pos)):
+                    raise BagError(f"{path}: CORRUPT: a surface_cmd of {len(pos)} values (3 finite expected)")
+                surfaces.append((ns, pos))
             elif t == f"{namespace}/run_status":
-                status.append(json.loads(decoded.data))
+                st = json.loads(decoded.data)
+                if not isinstance(st, dict):
+                    raise BagError(f"{path}: CORRUPT: a run_status that is not a JSON object")
+                status.append(st)
     if not states:
-        if "f18_sil.run" in meta:  # ours, but the run ended before its first step (or the prefix holds none)
-            end = meta.get("f18_sil.end", {})
+        if RUN_RECORD in meta:  # ours, but the run ended before its first step (or the prefix holds none)
+            end = meta.get(END_RECORD, {})
             raise BagError(f"{path}: EMPTY: no plant step was recorded ({s.kind}; run "
                            f"{end.get('end_state', 'not ended')}: {end.get('reason', s.detail)})", "EMPTY")
         raise BagError(f"{path}: no {namespace}/state messages (kind {s.kind}: {s.detail})", "FOREIGN")
@@ -356,14 +413,11 @@ def _contents(s: Scan, namespace: str) -> BagContents:
     if np.any(np.diff(S[:, 1]) <= 0):
         raise BagError(f"{path}: CORRUPT: plant steps repeated or out of order in the state blocks")
     R = {int(r[1]): r for r in refs}
-    run = meta.get("f18_sil.run", {})
-    # the plant period: from the manifest, else from the first two state stamps
-    dt_ns = int(run.get("dt_ns", "0"))
-    if not dt_ns:
-        if len(S) < 2:
-            raise BagError(f"{path}: one state and no dt_ns in the run manifest: cannot tell the plant period")
-        dt_ns = int(round((S[1, 0] - S[0, 0]) * 1e9))
-    delay = _command_delay_steps(run.get("scenario_yaml", ""))
+    dt_ns, resolved, bounds = _manifest(s)
+    # each row is the sample of plant step k at t = k dt: a row whose time and step disagree is not a recording
+    if np.any(S[:, 1] != np.round(S[:, 1])) or np.any(np.abs(S[:, 0] - S[:, 1] * (dt_ns * 1e-9)) > 1e-6):
+        raise BagError(f"{path}: CORRUPT: state rows whose time is not their step index times dt = {dt_ns} ns")
+    delay = int(resolved["rates"]["command_delay_steps"])
     if s.kind == "TRUNCATED":
         # a prefix ends where its evidence ends: beyond the last command or reference row that made it to the
         # file, a step's deflection or reference is unknown (not "held"), so those steps are left out
@@ -387,7 +441,7 @@ def _contents(s: Scan, namespace: str) -> BagContents:
         d[i] = cur
     end = status[-1] if status else {"state": "UNKNOWN", "reason": "no run_status message"}
     end_state, reason = str(end.get("state")), str(end.get("reason", ""))
-    rec_end = meta.get("f18_sil.end", {})
+    rec_end = meta.get(END_RECORD, {})
     if rec_end.get("end_state") and (end_state not in ("COMPLETED", "ABORTED") or rec_end["end_state"] != end_state):
         # the recorder's verdict at close: it also knows a plant that never sent its end, or missing messages
         end_state, reason = str(rec_end["end_state"]), str(rec_end.get("reason", ""))
@@ -395,19 +449,42 @@ def _contents(s: Scan, namespace: str) -> BagContents:
         end_state, reason = "TRUNCATED", f"{s.detail}; last run status: {end_state} {reason}".strip()
     series = {"t_s": S[:, 0], "x": S[:, 2:15], "X1r_ft": X1r, "delta_rad": d}
     with mcap_errors(path):
-        loop_stats = json.loads(meta.get("f18_sil.loop_stats", {}).get("json", "{}"))
-    return BagContents(path, meta, topics, counts, series, end_state, reason, loop_stats, s.kind, s.detail)
+        loop_stats = json.loads(meta.get(LOOP_STATS_RECORD, {}).get("json", "{}"))
+    if not isinstance(loop_stats, dict):
+        raise BagError(f"{path}: CORRUPT: the loop statistics record is not a JSON object")
+    return BagContents(path, meta, topics, counts, series, end_state, reason, loop_stats, s.kind, s.detail, bounds,
+                       resolved)
 
 
-def _command_delay_steps(scenario_yaml: str) -> int:
-    """rates.command_delay_steps of the run manifest's scenario (0 when absent: bags written before the key)."""
-    import yaml
+def _manifest(s: Scan) -> tuple[int, dict[str, Any], tuple | None]:
+    """(plant period [ns], resolved scenario, surface limits) from the run manifest alone: the scenario is
+    validated as a scenario file would be, the parameter table is the one recorded (``params_json``), and no other
+    file is opened (a recorded ``params.file`` is provenance, never read). BagError (CORRUPT) on anything amiss."""
+    from f18_sil.core import scenario as sc
+    from f18_sil.core.closed_loop import command_bounds
+    from f18_sim.core.params import from_mapping
 
+    run = s.metadata.get(RUN_RECORD, {})
+    raw_dt = run.get("dt_ns", "")
+    if not re.fullmatch(r"[0-9]{1,9}", raw_dt) or not 10_000 <= int(raw_dt) <= 1_000_000:
+        raise BagError(f"{s.path}: CORRUPT: run manifest dt_ns = {raw_dt[:40]!r}; allowed: an integer in [10000, "
+                       "1000000] ns (plant rates 1-100 kHz)")
+    dt_ns = int(raw_dt)
     try:
-        doc = yaml.safe_load(scenario_yaml) if scenario_yaml else {}
-        return int(((doc or {}).get("rates") or {}).get("command_delay_steps") or 0)
-    except (yaml.YAMLError, AttributeError, TypeError, ValueError) as exc:
-        raise BagError(f"the run manifest's scenario does not parse: {exc}", "CORRUPT") from exc
+        doc = sc.parse_yaml(run.get("scenario_yaml", ""), "the run manifest's scenario")
+        if not isinstance(doc, dict) or not doc:
+            raise sc.ScenarioError("the run manifest's scenario is not a mapping")
+        resolved = sc.resolve(doc)
+        if dt_ns != round(1e9 / float(resolved["rates"]["plant_hz"])):
+            raise sc.ScenarioError(f"dt_ns = {dt_ns} disagrees with rates.plant_hz = {resolved['rates']['plant_hz']}")
+        table = json.loads(run.get("params_json", ""))
+        if not isinstance(table, dict):
+            raise sc.ScenarioError("params_json is not a mapping")
+        truth = from_mapping(table)
+        bounds = command_bounds(sc.build(doc, truth=truth).config)
+    except (F18SilError, ValueError, TypeError, RecursionError) as exc:
+        raise BagError(f"{s.path}: CORRUPT: the run manifest does not describe a run: {str(exc)[:300]}") from None
+    return dt_ns, resolved, bounds
 
 
 def bag_metrics(contents: BagContents) -> dict[str, Any]:
@@ -415,21 +492,5 @@ def bag_metrics(contents: BagContents) -> dict[str, Any]:
     s = contents.series
     x = s["x"]
     m = compute_metrics(s["t_s"], x[:, 0:3], s["X1r_ft"], x[:, 12], s["delta_rad"], x[:, 8],
-                        diverged=contents.end_state != "COMPLETED", command_bounds=_command_bounds(contents))
+                        diverged=contents.end_state != "COMPLETED", command_bounds=contents.command_bounds)
     return m
-
-
-def _command_bounds(contents: BagContents) -> tuple | None:
-    """The surface limits the run applied, from the scenario in the bag's run manifest (None: none recorded)."""
-    import yaml
-
-    from f18_sil.core import scenario as sc
-    from f18_sil.core.closed_loop import command_bounds
-
-    text = contents.metadata.get("f18_sil.run", {}).get("scenario_yaml")
-    if not text:
-        return None
-    try:
-        return command_bounds(sc.build(yaml.safe_load(text)).config)
-    except (sc.ScenarioError, yaml.YAMLError) as exc:
-        raise BagError(f"{contents.path}: the run manifest's scenario does not build: {exc}") from exc

@@ -8,14 +8,10 @@ diverged (results written and marked ABORTED); 1 internal error.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import os
-import shutil
 import sys
-import tempfile
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -25,32 +21,23 @@ import yaml
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_ABORTED = 0, 1, 2, 3
 
 
-@contextlib.contextmanager
-def _atomic_dir(out_dir: Path) -> Iterator[Path]:
-    """A sibling temporary folder to write into, moved into place as ``out_dir`` only when the block succeeds:
-    never a half-written DIR."""
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-    try:
-        yield tmp
-        if out_dir.exists():
-            shutil.rmtree(out_dir)
-        os.replace(tmp, out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+def _out_dir(path: str, overwrite: bool, command: str, kind: str) -> Any:
+    """The checked output folder of a command (f18_sil.core.safe_io.OutputDir), refused before anything runs."""
+    from f18_sil.core.safe_io import OutputDir
+
+    return OutputDir(path, "--out", overwrite=overwrite, kind=f"f18-sil {command}").check()
 
 
-def _bad_out_dir(out_dir: Path, command: str) -> bool:
-    """True (after one message) if --out names something that is not a folder."""
-    if out_dir.exists() and not out_dir.is_dir():
-        print(f"f18-sil {command}: --out = {str(out_dir)!r} exists and is not a directory", file=sys.stderr)
-        return True
-    return False
+def _write_failed(command: str, out_dir: Any, exc: OSError) -> int:
+    """A result that could not be written (a full disk, a file-size limit): one message, exit 3, nothing left
+    half-written at DIR (the temporary folder is removed)."""
+    print(f"f18-sil {command}: the run ended but its results could not be written to {str(out_dir.path)!r}: "
+          f"{exc.strerror or exc}; nothing was written there", file=sys.stderr)
+    return EXIT_ABORTED
 
 
-def _write_outputs(out_dir: Path, scenario: Any, result: Any, metrics: dict[str, Any], plots: bool) -> None:
-    with _atomic_dir(out_dir) as tmp:
+def _write_outputs(out_dir: Any, scenario: Any, result: Any, metrics: dict[str, Any], plots: bool) -> None:
+    with out_dir as tmp:
         (tmp / "scenario.resolved.yaml").write_text(yaml.safe_dump(scenario.resolved, sort_keys=False))
         np.savez_compressed(tmp / "timeseries.npz", **result.as_arrays())
         if plots:
@@ -67,19 +54,17 @@ def _write_outputs(out_dir: Path, scenario: Any, result: Any, metrics: dict[str,
 def cmd_simulate(args: argparse.Namespace) -> int:
     from f18_sil.core import scenario as sc
     from f18_sil.core.closed_loop import simulate
-    from f18_sil.core.errors import ScenarioError
+    from f18_sil.core.errors import F18SilError, ScenarioError
     from f18_sil.core.metrics import PAPER_RESULTS, metrics_of_run, metrics_table
 
     from f18_sil.core.preflight import check_reference
 
     try:
+        out_dir = _out_dir(args.out, args.overwrite, "simulate", "simulate")
         scen = sc.load(args.scenario, args.set, args.mode)
         check_reference(scen.config)  # condition (14) along the whole reference, before anything runs
-    except ScenarioError as exc:
+    except F18SilError as exc:
         print(f"f18-sil simulate: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    out_dir = Path(args.out)
-    if _bad_out_dir(out_dir, "simulate"):
         return EXIT_BAD_INPUT
     try:
         t0 = time.perf_counter()
@@ -89,12 +74,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         print(f"f18-sil simulate: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     metrics = metrics_of_run(result)
-    _write_outputs(out_dir, scen, result, metrics, plots=not args.no_plots)
+    try:
+        _write_outputs(out_dir, scen, result, metrics, plots=not args.no_plots)
+    except OSError as exc:
+        return _write_failed("simulate", out_dir, exc)
     paper = PAPER_RESULTS.get(scen.name)
     cols = {"paper": paper, f"ours ({scen.mode})": metrics} if paper else {f"ours ({scen.mode})": metrics}
     print(f"{scen.name}: {scen.mode}, {result.t_final_s:.2f} s simulated in {wall:.1f} s wall; {result.reason}")
     print(metrics_table(cols))
-    print(f"results in {out_dir}")
+    print(f"results in {out_dir.path}")
     return EXIT_ABORTED if result.diverged else EXIT_OK
 
 
@@ -122,9 +110,10 @@ def _campaign_csv(runs: list[dict[str, Any]], names: list[str]) -> str:
 def cmd_campaign(args: argparse.Namespace) -> int:
     from f18_sil.core import scenario as sc
     from f18_sil.core.campaign import CampaignSpec, run_campaign, summary_table
-    from f18_sil.core.errors import ScenarioError
+    from f18_sil.core.errors import F18SilError, ScenarioError
 
     try:
+        out_dir = _out_dir(args.out, args.overwrite, "campaign", "campaign")
         scen = sc.load(args.scenario, args.set, "multirate")
         from f18_sil.core.preflight import check_reference
 
@@ -135,11 +124,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         if bad:
             raise ScenarioError(f"--coefficients {bad} are not coefficient names; allowed: "
                                 f"{list(sc.AERO_COEFFICIENTS)}")
-    except ScenarioError as exc:
+    except F18SilError as exc:
         print(f"f18-sil campaign: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    out_dir = Path(args.out)
-    if _bad_out_dir(out_dir, "campaign"):
         return EXIT_BAD_INPUT
 
     def progress(done: int, total: int) -> None:
@@ -149,13 +135,16 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     res = run_campaign(scen.config, scen.resolved["maneuver"]["type"] == "turn", spec,
                        tuple(scen.resolved["uncertainty"]["coefficients"]), progress)
     s = res["summary"]
-    with _atomic_dir(out_dir) as tmp:
-        (tmp / "scenario.resolved.yaml").write_text(yaml.safe_dump(scen.resolved, sort_keys=False))
-        (tmp / "campaign.csv").write_text(_campaign_csv(res["runs"], s["coefficients"]))
-        (tmp / "summary.json").write_text(json.dumps(s, indent=2))
+    try:
+        with out_dir as tmp:
+            (tmp / "scenario.resolved.yaml").write_text(yaml.safe_dump(scen.resolved, sort_keys=False))
+            (tmp / "campaign.csv").write_text(_campaign_csv(res["runs"], s["coefficients"]))
+            (tmp / "summary.json").write_text(json.dumps(s, indent=2))
+    except OSError as exc:
+        return _write_failed("campaign", out_dir, exc)
     print(f"{scen.name}: campaign of {s['runs']} runs, seed {s['seed']}")
     print(summary_table(s))
-    print(f"results in {out_dir}")
+    print(f"results in {out_dir.path}")
     return EXIT_OK
 
 
@@ -169,7 +158,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override the scenario's mode")
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a dotted scenario key, e.g. outer.k_v0=3.0 or duration_s=20 (repeatable)")
-    s.add_argument("--out", required=True, help="output folder (replaced atomically when the run ends)")
+    s.add_argument("--out", required=True, help="output folder: a new or empty one, written when the run ends "
+                                                "(a previous result of f18-sil only with --overwrite)")
+    s.add_argument("--overwrite", action="store_true", help="replace --out if it holds a previous result of f18-sil "
+                                                            "(and nothing else)")
     s.add_argument("--no-plots", action="store_true", help="skip the figures")
     s.add_argument("--engine", choices=("fast", "reference"), default="fast",
                    help="multirate: the compiled kernel (default) or the readable reference steppers; the results "
@@ -187,7 +179,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="coefficients to perturb (default: the scenario's uncertainty.coefficients)")
     ca.add_argument("--workers", type=int, default=0, help="worker processes (default 0: one per core)")
     ca.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    ca.add_argument("--out", required=True, help="output folder: campaign.csv, summary.json (atomically)")
+    ca.add_argument("--out", required=True, help="output folder: campaign.csv, summary.json (a new or empty one)")
+    ca.add_argument("--overwrite", action="store_true", help="replace --out if it holds a previous result")
     ca.set_defaults(func=cmd_campaign)
 
     la = sub.add_parser("launch", help="run a scenario through the ROS 2 graph (one process per node), record it")
@@ -230,7 +223,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     pl = sub.add_parser("plot", help="the figures of a recorded run")
     pl.add_argument("bag")
-    pl.add_argument("--out", required=True)
+    pl.add_argument("--out", required=True, help="output folder of the figures (a new or empty one)")
+    pl.add_argument("--overwrite", action="store_true", help="replace --out if it holds a previous result")
     pl.set_defaults(func=cmd_plot)
     return ap
 
@@ -267,9 +261,8 @@ def cmd_metrics(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     try:
         m = bag_metrics(contents)
-        name = str((yaml.safe_load(contents.metadata.get("f18_sil.run", {}).get("scenario_yaml", "") or "{}")
-                    or {}).get("name", ""))
-    except (BagError, yaml.YAMLError, AttributeError) as exc:
+        name = str((contents.scenario or {}).get("name", ""))
+    except BagError as exc:
         print(f"f18-sil metrics: {contents.path}: CORRUPT: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     m["end_state"], m["end_reason"] = contents.end_state, contents.reason
@@ -307,13 +300,24 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
+    from f18_sil.core.errors import F18SilError
     from f18_sil.plots import plot_run
 
+    try:
+        out_dir = _out_dir(args.out, args.overwrite, "plot", "plot")
+    except F18SilError as exc:
+        print(f"f18-sil plot: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     contents = _read(args.bag, "plot")
     if contents is None:
         return EXIT_BAD_INPUT
-    for p in plot_run(contents.series, args.out, Path(contents.path).stem):
-        print(p)
+    try:
+        with out_dir as tmp:
+            names = [p.name for p in plot_run(contents.series, tmp, Path(contents.path).stem)]
+    except OSError as exc:
+        return _write_failed("plot", out_dir, exc)
+    for n in names:
+        print(out_dir.path / n)
     return EXIT_OK
 
 
@@ -328,6 +332,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("f18-sil: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader of our output went away (`f18-sil metrics BAG --json | head`): the output was cut, by the
+        # reader's choice; stdout is pointed at /dev/null so that the interpreter's final flush stays quiet
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_OK
 
 
 if __name__ == "__main__":

@@ -4,8 +4,9 @@
 ``BytesIO`` (measured here: 7 us per ``add_message``, the larger part of the recorder's cost per message). This
 writer produces the same file, byte for byte, with the same calls (``start``, ``register_schema``,
 ``register_channel``, ``add_message``, ``add_metadata``, ``finish``) for the configuration the recorder uses:
-chunked, every index, the summary with repeated schemas and channels, statistics and summary offsets, chunk and
-summary CRCs, no data-section CRC. Only the message path is its own:
+chunked, every index, the summary with repeated schemas and channels, statistics and summary offsets, chunk,
+data-section and summary CRCs (``mcap.writer.Writer(enable_crcs=True, enable_data_crcs=True)``). Only the message
+path is its own:
 
 * the open chunk is one ``bytearray``; a message record is its 31-byte head (one ``struct`` call) and the data;
 * each channel's message index is a flat list (log time, offset, ...), packed with one ``struct`` call at the end of
@@ -60,6 +61,7 @@ class FastMcapWriter:
         self._metadata_indexes: list[MetadataIndex] = []
         self._channel_counts: dict[int, int] = {}  # the file's message count and time range come from the chunks
         self._metadata_count = 0
+        self._data_crc = 0  # CRC-32 of every byte from the magic to the data end record (a reader checks it)
         self._new_chunk()
 
     def _new_chunk(self) -> None:
@@ -69,12 +71,16 @@ class FastMcapWriter:
         self._chunk_start = 0
         self._chunk_end = 0
 
+    def _put(self, data: bytes) -> None:
+        self._data_crc = zlib.crc32(data, self._data_crc)
+        self._stream.write(data)
+
     def _flush(self) -> None:
-        self._stream.write(self._records.end())
+        self._put(self._records.end())
 
     # -- the records mcap's Writer writes the same way ------------------------------------------------------------
     def start(self, profile: str = "", library: str = "") -> None:
-        self._stream.write(MCAP0_MAGIC)
+        self._put(MCAP0_MAGIC)
         Header(profile, library).write(self._records)
         self._flush()
 
@@ -142,10 +148,10 @@ class FastMcapWriter:
         self._flush()
         start = self._stream.tell()
         length = 8 + 8 + 8 + 4 + 4 + len(comp) + 8 + len(data)
-        self._stream.write(_CHUNK_HEAD.pack(Opcode.CHUNK, length, self._chunk_start, self._chunk_end, len(raw),
-                                            zlib.crc32(raw)))
-        self._stream.write(struct.pack("<I", len(comp)) + comp + struct.pack("<Q", len(data)))
-        self._stream.write(data)
+        self._put(_CHUNK_HEAD.pack(Opcode.CHUNK, length, self._chunk_start, self._chunk_end, len(raw),
+                                   zlib.crc32(raw)))
+        self._put(struct.pack("<I", len(comp)) + comp + struct.pack("<Q", len(data)))
+        self._put(data)
         index_start = start + 9 + length
         offsets: dict[int, int] = {}
         parts = []
@@ -155,7 +161,7 @@ class FastMcapWriter:
             n = len(flat)
             parts.append(struct.pack(f"<BQHI{n}Q", Opcode.MESSAGE_INDEX, 6 + 8 * n, cid, 8 * n, *flat))
             pos += 15 + 8 * n
-        self._stream.write(b"".join(parts))
+        self._put(b"".join(parts))
         self._chunk_indexes.append(ChunkIndex(
             message_start_time=self._chunk_start, message_end_time=self._chunk_end, chunk_start_offset=start,
             chunk_length=9 + length, message_index_offsets=offsets, message_index_length=pos,
@@ -166,7 +172,7 @@ class FastMcapWriter:
     def finish(self) -> None:
         """The last chunk, the data end, the summary and the footer (the stream is left open, as mcap does)."""
         self._finish_chunk()
-        DataEnd(0).write(self._records)
+        DataEnd(self._data_crc).write(self._records)
         self._flush()
         summary_start = self._stream.tell()
         sb = RecordBuilder()

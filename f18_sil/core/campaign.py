@@ -34,6 +34,8 @@ class CampaignSpec:
     def __post_init__(self) -> None:
         if not isinstance(self.runs, int) or not 1 <= self.runs <= 1_000_000:
             raise ScenarioError(out_of_range("campaign.runs", self.runs, "an integer in [1, 1000000]"))
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**63:
+            raise ScenarioError(out_of_range("campaign.seed", self.seed, "an integer in [0, 2**63)"))
         lo, hi = self.factor_range
         if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi <= 10.0):
             raise ScenarioError(out_of_range("campaign.factor_range", self.factor_range, "0 < lo <= hi <= 10"))

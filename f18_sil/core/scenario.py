@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -20,6 +21,7 @@ from f18_outer_ctrl.core.smc import OuterGains
 from f18_refgen.core.reference import CommandProfile, CommandSegment
 from f18_sil.core.closed_loop import ACCEL_SOURCES, MODES, ClosedLoopConfig, Rates
 from f18_sil.core.errors import F18SilError, ScenarioError, out_of_range
+from f18_sil.core.safe_io import read_text_capped
 from f18_sim.core.derivation import derive_params
 from f18_sim.core.eom import PlantOptions
 from f18_sim.core.params import AERO_COEFFICIENTS, M_ALPHA_CHOICES, F18Params, load_params
@@ -125,6 +127,32 @@ SCHEMA: dict[str, Any] = {
 }
 
 _SEGMENT_KEYS = {"t_start_s", "V_ft_s", "dV_ft_s", "chi_deg", "chi_rate_deg_s", "gamma_deg"}
+#: ranges of a piecewise segment's keys (the same as the turn/helix keys of the maneuver section)
+_SEGMENT_RANGES = {"t_start_s": _rng(0.0, 3600.0, lo_open=False), "V_ft_s": _rng(0.0, 3000.0),
+                   "dV_ft_s": _rng(-300.0, 300.0), "chi_deg": _rng(-720.0, 720.0),
+                   "chi_rate_deg_s": _rng(-30.0, 30.0), "gamma_deg": _rng(-80.0, 80.0, lo_open=True, hi_open=True)}
+#: a scenario name is used in file and run names: letters, digits, '.', '_', '-'; no path separator
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
+NAME_ALLOWED = "1-64 characters from [A-Za-z0-9._-], starting with a letter or digit"
+MAX_SCENARIO_BYTES = 1 << 20
+MAX_LIST_ITEMS = 10_000
+MAX_TEXT_CHARS = 10_000
+
+
+def _number(where: str, v: Any, check: Any = None) -> float:
+    """A finite number (int or float, not bool) within ``check``, as a float; else a ScenarioError naming it."""
+    allowed = "a finite number" + (f" in {check[1]}" if check else "")
+    if isinstance(v, bool) or not isinstance(v, _NUM):
+        raise ScenarioError(out_of_range(where, v, allowed))
+    try:
+        f = float(v)
+    except OverflowError:  # an integer of hundreds of digits
+        raise ScenarioError(out_of_range(where, f"an integer of {len(str(abs(v)))} digits", allowed)) from None
+    if not math.isfinite(f):
+        raise ScenarioError(out_of_range(where, v, allowed))
+    if check and not check[0](f):
+        raise ScenarioError(out_of_range(where, v, check[1]))
+    return f
 
 
 def _defaults(schema: dict[str, Any]) -> dict[str, Any]:
@@ -145,23 +173,46 @@ def _validate(doc: Any, schema: dict[str, Any], path: str) -> None:
         if isinstance(spec, dict):
             _validate(v, spec, where)
             continue
-        typ, check, _default = spec
+        typ, check, default = spec
         if v is None:
-            continue
+            if default is None:  # an optional key: null means "not set"
+                continue
+            raise ScenarioError(out_of_range(where, None, f"a value ({_kind(typ, check)}); null only for the "
+                                                          "optional keys"))
         if typ is _NUM:
-            if isinstance(v, bool) or not isinstance(v, _NUM) or not math.isfinite(float(v)):
-                raise ScenarioError(out_of_range(where, v, "a finite number" + (f" in {check[1]}" if check else "")))
-            if check and not check[0](float(v)):
-                raise ScenarioError(out_of_range(where, v, check[1]))
+            _number(where, v, check)
         elif typ is int:
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise ScenarioError(out_of_range(where, v, "an integer" + (f" in {check[1]}" if check else "")))
-            if check and not check[0](v):
-                raise ScenarioError(out_of_range(where, v, check[1]))
+            if isinstance(v, bool) or not isinstance(v, int) or (check and not check[0](v)):
+                raise ScenarioError(out_of_range(where, _short(v), "an integer" + (f" in {check[1]}" if check else "")))
         elif not isinstance(v, typ):
-            raise ScenarioError(out_of_range(where, v, f"a {typ.__name__}"))
+            raise ScenarioError(out_of_range(where, _short(v), f"a {typ.__name__}"))
         elif isinstance(check, tuple) and v not in check:
-            raise ScenarioError(out_of_range(where, v, f"one of {list(check)}"))
+            raise ScenarioError(out_of_range(where, _short(v), f"one of {list(check)}"))
+        elif typ is str and len(v) > MAX_TEXT_CHARS:
+            raise ScenarioError(out_of_range(where, _short(v), f"at most {MAX_TEXT_CHARS} characters"))
+        elif typ is list:
+            if len(v) > MAX_LIST_ITEMS:
+                raise ScenarioError(out_of_range(where, f"a list of {len(v)} items", f"at most {MAX_LIST_ITEMS}"))
+            if k != "segments" and not all(isinstance(item, str) for item in v):
+                raise ScenarioError(out_of_range(where, _short(v), "a list of names (strings)"))
+        if where == "name" and not NAME_PATTERN.fullmatch(v):
+            raise ScenarioError(out_of_range(where, _short(v), NAME_ALLOWED))
+
+
+def _short(v: Any, n: int = 80) -> Any:
+    """A value as a message shows it: long ones cut."""
+    r = repr(v)
+    return v if len(r) <= n else f"{r[:n]}... ({len(r)} characters)"
+
+
+def _kind(typ: Any, check: Any) -> str:
+    if typ is _NUM:
+        return "a finite number" + (f" in {check[1]}" if check else "")
+    if typ is int:
+        return "an integer" + (f" in {check[1]}" if check else "")
+    if isinstance(check, tuple):
+        return f"one of {list(check)}"
+    return f"a {typ.__name__}"
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
@@ -178,15 +229,29 @@ def preset_path(name: str) -> Path:
 def read_scenario(source: str) -> dict[str, Any]:
     """A preset name or a YAML file path -> the raw (validated, unresolved) document."""
     path = preset_path(source) if source in PRESETS else Path(source)
-    if not path.is_file():
+    if not source:
+        raise ScenarioError(f"scenario is empty; allowed: a preset ({', '.join(PRESETS)}) or a YAML file")
+    if not path.exists() and not path.is_symlink():
         raise ScenarioError(f"scenario {source!r} is neither a preset ({', '.join(PRESETS)}) nor a readable file")
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"scenario file {str(path)!r} is not valid YAML: {exc}") from exc
-    doc = doc or {}
+    text = read_text_capped(path, "scenario", MAX_SCENARIO_BYTES, ScenarioError)
+    doc = parse_yaml(text, f"scenario file {str(path)!r}")
+    if not isinstance(doc, dict) or not doc:
+        raise ScenarioError(f"scenario file {str(path)!r} must be a non-empty mapping of scenario keys, got "
+                            f"{_short(doc)!r}; docs/SCENARIOS.md lists the keys")
     _validate(doc, SCHEMA, "")
     return doc
+
+
+def parse_yaml(text: str, what: str) -> Any:
+    """YAML text -> document; any parser failure (syntax, nesting too deep for the parser) is a ScenarioError."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{what} is not valid YAML: {str(exc)[:300]}") from None
+    except RecursionError:
+        raise ScenarioError(f"{what} is nested too deeply; a scenario has at most 3 levels") from None
+    except (ValueError, OverflowError, TypeError) as exc:  # e.g. a timestamp or number the constructor refuses
+        raise ScenarioError(f"{what} holds a value YAML cannot build: {str(exc)[:200]}") from None
 
 
 def apply_overrides(doc: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
@@ -208,10 +273,11 @@ def apply_overrides(doc: dict[str, Any], overrides: list[str]) -> dict[str, Any]
                 node = node.setdefault(part, {})
         if isinstance(node_schema, dict):
             raise ScenarioError(f"--set {key!r}: is a section; set one of its keys {sorted(node_schema)}")
-        try:
-            node[parts[-1]] = yaml.safe_load(raw)
-        except yaml.YAMLError as exc:
-            raise ScenarioError(f"--set {key!r}: value {raw!r} is not valid YAML") from exc
+        if not isinstance(node, dict):
+            raise ScenarioError(f"--set {key!r}: {'.'.join(parts[:-1])!r} is not a mapping in this scenario")
+        if not raw.strip():
+            raise ScenarioError(f"--set {key!r}: the value is empty; allowed: {_kind(node_schema[0], node_schema[1])}")
+        node[parts[-1]] = parse_yaml(raw, f"--set {key!r}: value {_short(raw)!r}")
     _validate(out, SCHEMA, "")
     return out
 
@@ -256,10 +322,14 @@ def _profile(r: dict[str, Any], V0: float) -> CommandProfile:
                 raise ScenarioError(f"maneuver.segments[{i}]: a mapping with keys from {sorted(_SEGMENT_KEYS)}")
             if ("V_ft_s" in s) == ("dV_ft_s" in s):
                 raise ScenarioError(f"maneuver.segments[{i}]: give exactly one of V_ft_s, dV_ft_s")
-            V = float(s["V_ft_s"]) if "V_ft_s" in s else V0 + float(s["dV_ft_s"])
-            out.append(CommandSegment(float(s.get("t_start_s", 0.0)), V, math.radians(float(s.get("chi_deg", 0.0))),
-                                      math.radians(float(s.get("chi_rate_deg_s", 0.0))),
-                                      math.radians(float(s.get("gamma_deg", 0.0)))))
+            v = {k: _number(f"maneuver.segments[{i}].{k}", s[k], _SEGMENT_RANGES[k]) for k in s}
+            V = v["V_ft_s"] if "V_ft_s" in v else V0 + v["dV_ft_s"]
+            if not V > 0.0:
+                raise ScenarioError(out_of_range(f"maneuver.segments[{i}].dV_ft_s", s["dV_ft_s"],
+                                                 f"> {-V0:g} (a positive speed)"))
+            out.append(CommandSegment(v.get("t_start_s", 0.0), V, math.radians(v.get("chi_deg", 0.0)),
+                                      math.radians(v.get("chi_rate_deg_s", 0.0)),
+                                      math.radians(v.get("gamma_deg", 0.0))))
         return CommandProfile(out)
     first = CommandSegment(0.0, V0, 0.0, 0.0, 0.0)
     g = math.radians(float(m["gamma_deg"]))
@@ -270,11 +340,13 @@ def _profile(r: dict[str, Any], V0: float) -> CommandProfile:
     return CommandProfile([first, second] if t0 > 0.0 else [second])
 
 
-def build(doc: dict[str, Any]) -> Scenario:
-    """Resolve and turn a scenario document into a runnable configuration; every error is a ScenarioError."""
+def build(doc: dict[str, Any], truth: F18Params | None = None) -> Scenario:
+    """Resolve and turn a scenario document into a runnable configuration; every error is a ScenarioError.
+    ``truth``: the plant's parameter table as recorded (a bag's manifest), instead of reading it from the
+    document's flight condition or ``params.file``."""
     r = resolve(doc)
     try:
-        truth = _truth_params(r)
+        truth = truth if truth is not None else _truth_params(r)
         u = r["uncertainty"]
         for k in ("coefficients", "inner_coefficients"):
             bad = [c for c in u[k] if c not in AERO_COEFFICIENTS]

@@ -28,7 +28,7 @@ from rclpy.node import Node
 from rclpy.serialization import serialize_message
 
 from f18_sil import __version__
-from f18_sil.bag import msg_definition, qos_yaml, write_metadata_yaml
+from f18_sil.bag import END_RECORD, LOOP_STATS_RECORD, RUN_RECORD, msg_definition, qos_yaml, sealed, write_metadata_yaml
 from f18_sil.mcap_writer import FastMcapWriter
 from f18_sil.ros import interfaces as itf
 from f18_sil.ros.wire import BlockWire
@@ -65,10 +65,10 @@ class RecorderNode(Node):
         self._file = open(self.bag_dir / self.mcap_name, "wb")
         self.writer = FastMcapWriter(self._file, chunk_size=CHUNK_BYTES, compression=compression)
         self.writer.start(profile="ros2", library=f"f18-sil {__version__}")
-        self.writer.add_metadata("f18_sil.run", {
+        self.writer.add_metadata(RUN_RECORD, sealed({
             "run_id": run_id, "version": __version__, "dt_ns": str(dt_ns),
             "scenario_yaml": manifest.get("scenario_yaml", ""), "params_json": manifest.get("params_json", ""),
-            "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+            "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}))
         self.channels: dict[str, int] = {}
         self.counts: dict[str, int] = {}
         self.topic_types: dict[str, str] = {}
@@ -236,8 +236,8 @@ class RecorderNode(Node):
             state, why = "ABORTED", f"messages missing at close: {missing}"
         end = {"end_state": state, "reason": why, "counts": json.dumps(self.counts)}
         try:
-            self.writer.add_metadata("f18_sil.end", end)
-            self.writer.add_metadata("f18_sil.loop_stats", {"json": json.dumps(getattr(self, "loop_stats", {}))})
+            self.writer.add_metadata(END_RECORD, sealed(end))
+            self.writer.add_metadata(LOOP_STATS_RECORD, sealed({"json": json.dumps(getattr(self, "loop_stats", {}))}))
             self.writer.finish()
             self._file.flush()
             os.fsync(self._file.fileno())

@@ -41,6 +41,13 @@ CONTROL_DERIVATIVES = ("l_delta_a", "l_delta_r", "m_delta_e", "n_delta_a", "n_de
 AERO_COEFFICIENTS = FORCE_COEFFICIENTS + SURFACE_FORCE_COEFFICIENTS + MOMENT_DERIVATIVES + CONTROL_DERIVATIVES
 
 
+def _finite(v: int | float) -> bool:
+    try:
+        return math.isfinite(v)
+    except OverflowError:  # an integer beyond any float
+        return False
+
+
 @dataclass(frozen=True)
 class F18Params:
     """Every number of the paper's model (Eqs. 1-5) at one trim condition. Validated on construction."""
@@ -109,7 +116,7 @@ class F18Params:
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             if f.type == "float":
-                if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
+                if not isinstance(v, (int, float)) or isinstance(v, bool) or not _finite(v):
                     raise ParameterError(out_of_range(f"{self.name}.{f.name}", v, "a finite number"))
         positive = ("rho_slug_ft3", "V0_ft_s", "g0_ft_s2", "S_ft2", "b_ft", "cbar_ft", "mass_slug")
         for n in positive:
@@ -171,10 +178,12 @@ def from_mapping(values: dict[str, Any], name: str | None = None) -> F18Params:
     missing = [n for n in REQUIRED_FIELDS if n not in vals]
     if missing:
         raise ParameterError(f"parameter set {vals.get('name', '?')!r} lacks required field(s) {missing}")
+    if not isinstance(vals.get("name"), str) or not isinstance(vals.get("source", ""), str):
+        raise ParameterError(out_of_range("parameter set name", vals.get("name"), "a string"))
     try:
         return F18Params(**vals)
-    except TypeError as exc:  # pragma: no cover - guarded by the key checks above
-        raise ParameterError(str(exc)) from exc
+    except (TypeError, OverflowError) as exc:
+        raise ParameterError(f"parameter set {vals['name']!r}: {str(exc)[:200]}") from None
 
 
 def _from_shared_json(fc: dict[str, Any], name: str, m_alpha: str, source: str) -> F18Params:
@@ -206,6 +215,9 @@ def _from_shared_json(fc: dict[str, Any], name: str, m_alpha: str, source: str) 
     return F18Params(**vals)
 
 
+MAX_PARAMS_FILE_BYTES = 4 << 20  # the shipped table is 20 kB
+
+
 def bundled_params_path() -> Path:
     """The parameter file shipped with the package (a copy of shared/params/f18_params.json)."""
     return Path(str(resources.files("f18_sim") / "data" / "f18_params.json"))
@@ -218,11 +230,10 @@ def load_params(path: str | Path | None = None, condition: str = "FC1", m_alpha:
     ``derive_params.py`` writes it) or a user's flat table: a JSON or YAML mapping of condition name to a flat
     mapping of :class:`F18Params` field names. ``None`` means the bundled file.
     """
+    from f18_sil.core.safe_io import read_text_capped
+
     p = Path(path) if path is not None else bundled_params_path()
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ParameterError(f"params.file = {str(p)!r} cannot be read: {exc.strerror}") from exc
+    text = read_text_capped(p, "params.file", MAX_PARAMS_FILE_BYTES, ParameterError)
     try:
         if p.suffix in (".yaml", ".yml"):
             import yaml
@@ -230,14 +241,18 @@ def load_params(path: str | Path | None = None, condition: str = "FC1", m_alpha:
             data = yaml.safe_load(text)
         else:
             data = json.loads(text)
-    except Exception as exc:
-        raise ParameterError(f"params.file = {str(p)!r} is not valid JSON/YAML: {exc}") from exc
+    except Exception as exc:  # noqa: BLE001 - any parser failure (syntax, nesting too deep) is the file's fault
+        raise ParameterError(f"params.file = {str(p)!r} is not valid JSON/YAML: {str(exc)[:300]}") from None
     if not isinstance(data, dict) or condition not in data or not isinstance(data[condition], dict):
         conds = sorted(k for k, v in data.items() if isinstance(v, dict)) if isinstance(data, dict) else []
         raise ParameterError(out_of_range("params.condition", condition, f"one of {conds} in {p}"))
     block = data[condition]
     if "force_coefficients" in block:
-        return _from_shared_json(block, condition, m_alpha, f"{p.name}:{condition}")
+        try:
+            return _from_shared_json(block, condition, m_alpha, f"{p.name}:{condition}")
+        except (KeyError, TypeError, AttributeError) as exc:
+            raise ParameterError(f"params.file = {str(p)!r}: condition {condition!r} lacks or misshapes "
+                                 f"{str(exc)[:200]} (the layout of shared/params/f18_params.json)") from None
     vals = dict(block)
     if m_alpha != "model" and "m_alpha_" + m_alpha in vals:
         vals["m_alpha"] = vals.pop("m_alpha_" + m_alpha)

@@ -38,7 +38,8 @@ def _write(writer, n_channels: int, ops) -> None:  # type: ignore[no-untyped-def
 
 def _both(n_channels: int, ops, chunk: int, comp: str) -> tuple[bytes, bytes]:  # type: ignore[no-untyped-def]
     a, b = io.BytesIO(), io.BytesIO()
-    _write(Writer(a, chunk_size=chunk, compression=COMP[comp], enable_crcs=True), n_channels, ops)
+    _write(Writer(a, chunk_size=chunk, compression=COMP[comp], enable_crcs=True, enable_data_crcs=True), n_channels,
+           ops)
     _write(FastMcapWriter(b, chunk_size=chunk, compression=comp), n_channels, ops)
     return a.getvalue(), b.getvalue()
 
