@@ -247,7 +247,10 @@ def parse_yaml(text: str, what: str) -> Any:
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ScenarioError(f"{what} is not valid YAML: {str(exc)[:300]}") from None
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())[:200]
+        raise ScenarioError(f"{what} is not valid YAML: {problem}{where}") from None
     except RecursionError:
         raise ScenarioError(f"{what} is nested too deeply; a scenario has at most 3 levels") from None
     except (ValueError, OverflowError, TypeError) as exc:  # e.g. a timestamp or number the constructor refuses

@@ -12,9 +12,17 @@ def main(argv: list[str] | None = None) -> int:
     from f18_sil.core.errors import ScenarioError
     from f18_sil.ros.run import EXIT_ABORTED, EXIT_OK, EXIT_REJECTED, run_composed
 
+    import signal
+
+    from f18_sil.core.safe_io import read_text_capped
+
+    def interrupt(signum: int, _frame: object) -> None:
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    signal.signal(signal.SIGTERM, interrupt)  # SIGINT raises KeyboardInterrupt already
     argv = sys.argv[1:] if argv is None else argv
-    manifest = yaml.safe_load(Path(argv[0]).read_text())
     try:
+        manifest = yaml.safe_load(read_text_capped(argv[0], "manifest", 1 << 24, ScenarioError))
         rt = float(argv[2]) if len(argv) > 2 else 0.0
         state, reason, _ = run_composed(manifest, Path(argv[1]), real_time_factor=rt)
     except ScenarioError as exc:

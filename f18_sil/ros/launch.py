@@ -14,12 +14,13 @@ import contextlib
 import fcntl
 import functools
 import json
+import math
 import os
 import shutil
 import signal
+import stat
 import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +31,10 @@ import yaml
 from f18_sil.core import scenario as sc
 
 ROLES = ("recorder", "reference", "outer", "inner", "plant")  # start order: the plant (owner of time) last
+WORK_DIR_NAME = ".launch"  # inside the run folder: the parameters file, the manifest, the abort reason
+POLL_S = 0.02  # how often the launcher looks at its children: a death is seen within this
+RECORDER_GRACE_S = 20.0  # after the plant's end: the recorder closes by itself within this, or is stopped
+STOPPED_S = 0.5  # a node stopped (SIGSTOP, state T) this long is a hung node: the run is ended
 DOMAIN_IDS = range(1, 102)  # 0 is the default domain others use; 101 is the last id valid with the default ports
 
 
@@ -47,27 +52,45 @@ class RunSetup:
 
 def prepare_run(scen: sc.Scenario, bag_root: Path, run_id: str | None = None, compression: str = "none",
                 engine: str = "fast", node_params: dict[str, Any] | None = None) -> RunSetup:
+    from f18_sil.core.safe_io import OutputError
     from f18_sil.ros.rosparams import write_params_file
     from f18_sil.ros.run import expected_counts
 
     cfg = scen.config
     run_id = run_id or f"{scen.name}-{time.strftime('%Y%m%dT%H%M%S', time.gmtime())}-{os.getpid()}"
     bag_dir = Path(bag_root) / run_id
-    if bag_dir.exists():
-        raise sc.ScenarioError(f"bag folder {bag_dir} exists already; pick another --bag-dir or run id")
-    work = Path(tempfile.mkdtemp(prefix=f"f18-{run_id}-"))
-    params_file = write_params_file(scen.resolved, work / "params.yaml", {"engine": engine, **(node_params or {})})
-    r = cfg.rates
-    manifest = {
-        "run_id": run_id, "bag_dir": str(bag_dir), "dt_ns": round(1e9 / r.plant_hz),
-        "expected_counts": expected_counts(cfg.duration_s, r.plant_hz, r.inner_hz, r.outer_hz),
-        "scenario_yaml": yaml.safe_dump(scen.resolved, sort_keys=False),
-        "params_json": json.dumps(cfg.truth.to_dict()), "compression": compression, "engine": engine,
-        # measured: 35 MB per simulated minute uncompressed; the recorder refuses to start below 1 MB per second
-        "expected_bag_bytes": int(cfg.duration_s * 1.0e6),
-    }
-    mf = work / "manifest.yaml"
-    mf.write_text(yaml.safe_dump(manifest, sort_keys=False))
+    try:
+        Path(bag_root).mkdir(parents=True, exist_ok=True)
+        bag_dir.mkdir()  # exclusive: a run never writes into a folder it did not create
+    except FileExistsError:
+        raise OutputError(f"bag folder {str(bag_dir)!r} exists already; pick another --bag-dir or run id") from None
+    except OSError as exc:
+        raise OutputError(f"--bag-dir = {str(bag_root)!r}: the run folder cannot be created: {exc.strerror}") from None
+    # the launch's own files (parameters, manifest, abort reason): inside the run folder, removed at the end
+    work = bag_dir / WORK_DIR_NAME
+    try:
+        work.mkdir()
+        params_file = write_params_file(scen.resolved, work / "params.yaml",
+                                        {"engine": engine, **(node_params or {})})
+        mf = work / "manifest.yaml"
+        r = cfg.rates
+        manifest = {
+            "run_id": run_id, "bag_dir": str(bag_dir), "dt_ns": round(1e9 / r.plant_hz),
+            "expected_counts": expected_counts(cfg.duration_s, r.plant_hz, r.inner_hz, r.outer_hz),
+            "scenario_yaml": yaml.safe_dump(scen.resolved, sort_keys=False),
+            "params_json": json.dumps(cfg.truth.to_dict()), "compression": compression, "engine": engine,
+            # measured: 35 MB per simulated minute uncompressed; the recorder refuses to start below 1 MB per second
+            "expected_bag_bytes": int(cfg.duration_s * 1.0e6),
+        }
+        mf.write_text(yaml.safe_dump(manifest, sort_keys=False))
+    except OSError as exc:  # a full disk: what this call created is removed again, nothing is left half-written
+        for f in (work / "params.yaml", work / "manifest.yaml"):
+            with contextlib.suppress(OSError):
+                f.unlink()
+        for d in (work, bag_dir):
+            with contextlib.suppress(OSError):
+                d.rmdir()
+        raise OutputError(f"--bag-dir = {str(bag_root)!r}: the run's files cannot be written: {exc.strerror}") from None
     return RunSetup(run_id, bag_dir, work, params_file, mf, manifest, scen,
                     float((node_params or {}).get("lockstep_timeout_s", 10.0)))
 
@@ -180,21 +203,149 @@ def rt_priority_allowed(priority: int) -> str | None:
     return None
 
 
+def describe_exit(rc: int) -> str:
+    """A child's end as a person reads it: ``killed by SIGKILL``, ``exit status 1``."""
+    if rc < 0:
+        try:
+            return f"killed by {signal.Signals(-rc).name}"
+        except ValueError:
+            return f"killed by signal {-rc}"
+    return f"exit status {rc}"
+
+
+def _is_stopped(pid: int) -> bool:
+    """True if the process is stopped by a signal (state T in /proc: SIGSTOP, SIGTSTP), not merely sleeping."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            return f.read(512).rsplit(b")", 1)[1].split()[0] == b"T"
+    except (OSError, IndexError):
+        return False
+
+
+class Interrupts:
+    """SIGINT and SIGTERM to the launcher, held as a request (the run is then ended ABORTED, in order) instead of
+    an exception at an arbitrary point. ``with Interrupts() as intr:``; ``intr.signal`` is the first one received."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        self._old: dict[int, Any] = {}
+
+    def _on(self, signum: int, _frame: Any) -> None:
+        if self.signal is None:
+            self.signal = signum
+
+    def __enter__(self) -> Interrupts:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._old[sig] = signal.signal(sig, self._on)
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        for sig, h in self._old.items():
+            signal.signal(sig, h)
+
+    @property
+    def reason(self) -> str:
+        return f"the launcher received {signal.Signals(self.signal).name}" if self.signal else ""
+
+
+@dataclass
+class Ending:
+    """How a launch ended, as the launcher saw it: the plant's exit code, every process's, the fault it acted on
+    (a death, a stopped node, an interrupt, the timeout; empty when the plant ended the run itself) and when every
+    process had stopped (time.monotonic)."""
+
+    plant_rc: int
+    codes: dict[str, int]
+    fault: str = ""
+    t_fault: float | None = None
+    t_stopped: float = 0.0
+    refused: bool = False
+
+
+def _write_abort_reason(setup: RunSetup, reason: str) -> None:
+    """The reason the nodes put on the record when the launcher stops them (f18_sil.ros.run.abort_reason)."""
+    try:
+        tmp = setup.work_dir / "abort_reason.tmp"
+        tmp.write_text(reason[:4000])
+        tmp.replace(setup.work_dir / "abort_reason")
+    except OSError:
+        pass  # a full disk: the nodes fall back to a generic reason
+
+
+def _signal_all(procs: list[subprocess.Popen], sig: int) -> None:
+    for p in procs:
+        if p.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(p.pid, sig)
+                os.killpg(p.pid, signal.SIGCONT)
+
+
+def stop_all(procs: list[subprocess.Popen], budget_s: float = 3.0) -> None:
+    """SIGINT to every process at once, then SIGTERM, then SIGKILL, each with a share of the budget (each signal
+    followed by SIGCONT, so that a stopped node handles it)."""
+    for sig, share in ((signal.SIGINT, 0.6), (signal.SIGTERM, 0.3), (signal.SIGKILL, 0.1)):
+        _signal_all(procs, sig)
+        end = time.monotonic() + max(0.2, budget_s * share)
+        while time.monotonic() < end and any(p.poll() is None for p in procs):
+            time.sleep(0.005)
+        if all(p.poll() is not None for p in procs):
+            return
+
+
+def watch(procs: dict[str, subprocess.Popen], names: dict[str, str], deadline: float, intr: Interrupts,
+          plant_role: str = "plant") -> tuple[str, float | None, bool]:
+    """Watch the children until the plant ends the run or a fault needs the launcher to end it: (fault, time of
+    the fault, refused). A death is seen within POLL_S; a node stopped by a signal within STOPPED_S."""
+    stopped_since: dict[str, float] = {}
+    unique = {}
+    for role, p in procs.items():
+        unique.setdefault(p.pid, (role, p))
+    while True:
+        now = time.monotonic()
+        if intr.signal is not None:
+            return intr.reason, now, False
+        for role, p in unique.values():
+            rc = p.poll()
+            name = names.get(role, role)
+            if rc is not None:
+                if role == plant_role and rc in (0, 3):
+                    return "", None, False  # the plant ended the run itself, on the record
+                if role == "recorder" and rc == 0:
+                    continue  # the recorder closed a complete record (it may finish before the plant exits)
+                if rc == 2:  # a node that refused its parameters or could not start recording
+                    return f"node {name} refused to start ({describe_exit(rc)})", now, True
+                return f"node {name} died ({describe_exit(rc)})", now, False
+            if _is_stopped(p.pid):
+                since = stopped_since.setdefault(role, now)
+                if now - since >= STOPPED_S:
+                    return f"node {name} is stopped (state T: SIGSTOP) since {now - since:.1f} s", since, False
+            else:
+                stopped_since.pop(role, None)
+        if now > deadline:
+            return f"--timeout reached ({deadline - now:+.0f} s)", now, False
+        time.sleep(POLL_S)
+
+
 def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir: Path,
                      real_time_factor: float = 0.0, rt_priority: int = 0,
-                     group: tuple[str, ...] = ()) -> tuple[int, dict[str, int]]:
-    """Start the five processes (the roles in ``group`` share one); return (plant exit code, every role's exit
-    code)."""
-    env = child_env(domain_id)
+                     group: tuple[str, ...] = (), intr: Interrupts | None = None) -> Ending:
+    """Start the five processes (the roles in ``group`` share one), watch them, end the run in order."""
+    env = dict(child_env(domain_id), F18_ABORT_FILE=str(setup.work_dir / "abort_reason"))
+    intr = intr or Interrupts()
     procs: dict[str, subprocess.Popen] = {}
+    names: dict[str, str] = {}
     logs = {}
     log_dir.mkdir(parents=True, exist_ok=True)
     try:
         for role in ROLES:
+            if intr.signal is not None:
+                break
             if role in group and group[0] in procs:
                 procs[role] = procs[group[0]]  # the group's process, started with its first role (same order)
+                names[role] = names[group[0]]
                 continue
             name = "+".join(group) if role in group else role
+            names[role] = name
             logs[name] = open(log_dir / f"{name}.log", "w")
             # real time: the loop's nodes go to SCHED_FIFO once started (f18_sil.ros.run.raise_priority); the
             # recorder stays time-shared (KEEP_ALL buffers it)
@@ -204,44 +355,28 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
                                            env=dict(env, F18_RT_PRIORITY=str(prio)), stdout=logs[name],
                                            stderr=subprocess.STDOUT, start_new_session=True,
                                            preexec_fn=_die_with_parent)
-        deadline = time.monotonic() + timeout_s
-        plant_rc = None
-        while plant_rc is None:
-            plant_rc = procs["plant"].poll()
-            # a controller gone before the plant: the run cannot complete (the recorder may finish first: it closes
-            # as soon as the end state and every message are in, while the plant still waits for acknowledgements)
-            if plant_rc is None and procs["recorder"].poll() not in (None, 0):
-                # the recording failed (a write error, a full disk): a run that cannot be recorded is stopped
-                stop(procs["plant"])
-                plant_rc = 3
-                break
-            early = [r for r in ("reference", "outer", "inner") if procs[r].poll() is not None]
-            if early and plant_rc is None:
-                # a controller is gone: the plant's own watchdog ends the run, naming the missing command; give it
-                # its threshold (a node that refused its parameters exits at once: no need to wait then)
-                refused = any(procs[r].returncode == 2 for r in early)
-                wait_s = 0.5 if refused else setup.lockstep_timeout_s + 2.0
-                try:
-                    plant_rc = procs["plant"].wait(timeout=wait_s)
-                except subprocess.TimeoutExpired:
-                    stop(procs["plant"])
-                    plant_rc = 2 if refused else 3
-                break
-            if plant_rc is None and time.monotonic() > deadline:
-                stop(procs["plant"])
-                plant_rc = 3
-                break
-            time.sleep(0.05)
-        # the recorder closes by itself once the end state and every message are in; a plant that ended abnormally
-        # (killed, crashed) may never have sent its end state: then the recorder is stopped after a short grace
-        try:
-            procs["recorder"].wait(timeout=20.0 if plant_rc in (0, 2, 3) else 2.0)
-        except subprocess.TimeoutExpired:
-            pass
-        codes = {}
-        for role in ("inner", "outer", "reference", "plant", "recorder"):  # the recorder stops last
-            codes[role] = stop(procs[role])
-        return plant_rc, codes
+        if len(procs) < len(ROLES):  # interrupted while starting
+            fault, t_fault, refused = intr.reason, time.monotonic(), False
+        else:
+            fault, t_fault, refused = watch(procs, names, time.monotonic() + timeout_s, intr)
+        unique = list({p.pid: p for p in procs.values()}.values())
+        if fault:
+            # the launcher ends the run: the plant first (it puts ABORTED and this reason on the record), then
+            # the rest at once (the recorder drains what DDS delivered, then closes the bag)
+            _write_abort_reason(setup, fault)
+            if "plant" in procs:
+                stop_all([procs["plant"]], 2.0)
+            stop_all(unique, 3.0)
+        else:
+            # the plant ended the run: the recorder closes by itself once the end state and every message are in
+            t_end = time.monotonic() + RECORDER_GRACE_S
+            while procs["recorder"].poll() is None and intr.signal is None and time.monotonic() < t_end:
+                time.sleep(POLL_S)
+            stop_all([p for p in unique if p is not procs["recorder"]], 3.0)
+            stop_all([procs["recorder"]], 3.0)
+        codes = {names[r]: procs[r].returncode for r in ROLES if r in procs}
+        plant_rc = procs["plant"].returncode if "plant" in procs else 3
+        return Ending(2 if refused else plant_rc, codes, fault, t_fault, time.monotonic(), refused)
     finally:
         for p in procs.values():
             if p.poll() is None:
@@ -250,54 +385,125 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
             f.close()
 
 
-NODE_PARAMS = {"lockstep_timeout_s": float, "start_timeout_s": float, "max_held_steps": int,
-               "inject_nan_state_at_step": int, "inject_nan_command_at_step": int}
-
-
 def parse_node_params(items: list[str]) -> dict[str, Any]:
-    """``NAME=VALUE`` node parameters outside the scenario (liveness thresholds, fault injection)."""
+    """``NAME=VALUE`` node parameters outside the scenario (liveness thresholds, fault injection), each checked
+    against its range (f18_sil.ros.rosparams.NODE_PARAMS) before anything starts."""
+    from f18_sil.ros.rosparams import node_param_value
+
     out: dict[str, Any] = {}
     for item in items:
-        name, _, raw = item.partition("=")
-        if name not in NODE_PARAMS:
-            raise sc.ScenarioError(f"--node-param {item!r}: unknown name; allowed: {sorted(NODE_PARAMS)}")
-        try:
-            out[name] = NODE_PARAMS[name](raw)
-        except ValueError:
-            raise sc.ScenarioError(f"--node-param {item!r}: {raw!r} is not a {NODE_PARAMS[name].__name__}") from None
+        name, eq, raw = item.partition("=")
+        if not eq:
+            raise sc.ScenarioError(f"--node-param {item[:60]!r}: expected NAME=VALUE")
+        out[name] = node_param_value(name, raw)
     return out
 
 
-def cmd_launch(args: Any) -> int:
-    from f18_sil.bag import BagError, bag_metrics, read_bag
-    from f18_sil.core.metrics import PAPER_RESULTS, metrics_table
+def _check_bag_root(text: str) -> tuple[Path, Path]:
+    """``--bag-dir``: a folder (existing, or one the launcher may create; each run gets a new folder inside it).
+    Returns (the path, its deepest existing ancestor)."""
+    from f18_sil.core.safe_io import OutputError, check_path_text
+
+    p = check_path_text(text, "--bag-dir")
+    anc = p.absolute()
+    while not os.path.lexists(anc):
+        anc = anc.parent
+    try:
+        is_dir = stat.S_ISDIR(os.stat(anc).st_mode)
+    except OSError as exc:
+        raise OutputError(f"--bag-dir = {text!r}: {str(anc)!r} cannot be used: {exc.strerror}") from None
+    if not is_dir:
+        raise OutputError(f"--bag-dir = {text!r}: {str(anc)!r} is not a folder")
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise OutputError(f"--bag-dir = {text!r}: {str(anc)!r} is not writable")
+    return p, anc
+
+
+def _check_launch_args(args: Any) -> tuple[sc.Scenario, tuple[str, ...], dict[str, Any], Path]:
+    """Everything a launch needs, checked before anything starts or is written; F18SilError names the field."""
+    from f18_sil.core.preflight import check_reference
 
     if "ROS_LOCALHOST_ONLY" in os.environ:
-        print("f18-sil launch: ROS_LOCALHOST_ONLY is set; it is deprecated in Jazzy and overrides "
-              "ROS_AUTOMATIC_DISCOVERY_RANGE: unset it (the launcher isolates each run itself)", file=sys.stderr)
-        return 2
-    try:
-        scen = sc.load(args.scenario, args.set, "multirate")
-        from f18_sil.core.preflight import check_reference
+        raise sc.ScenarioError("ROS_LOCALHOST_ONLY is set; it is deprecated in Jazzy and overrides "
+                               "ROS_AUTOMATIC_DISCOVERY_RANGE: unset it (the launcher isolates each run itself)")
+    scen = sc.load(args.scenario, args.set, "multirate")
+    check_reference(scen.config)  # condition (14) along the whole reference, before any node starts
+    group = parse_group(getattr(args, "group", None))
+    if group and args.composed:
+        raise sc.ScenarioError("--group and --composed exclude each other (--composed puts every node in one "
+                               "process)")
+    if not 0 <= args.rt_priority <= 99:
+        raise sc.ScenarioError(f"--rt-priority = {args.rt_priority} is out of range; allowed: 0 (off) .. 99")
+    if args.real_time is not None and not (math.isfinite(args.real_time) and 0.0 < args.real_time <= 100.0):
+        raise sc.ScenarioError(f"--real-time = {args.real_time} is out of range; allowed: (0, 100] sim s per wall s")
+    if not (math.isfinite(args.timeout) and 0.0 < args.timeout <= 7 * 86400.0):
+        raise sc.ScenarioError(f"--timeout = {args.timeout} is out of range; allowed: (0, 604800] s")
+    node_params = parse_node_params(getattr(args, "node_param", None) or [])
+    if args.domain_id is not None and args.domain_id not in DOMAIN_IDS:
+        raise sc.ScenarioError(f"--domain-id = {args.domain_id} is out of range; allowed: 1..101")
+    bag_root, anc = _check_bag_root(args.bag_dir)
+    free, need = shutil.disk_usage(anc).free, int(scen.config.duration_s * 1.0e6)
+    if free < need:
+        raise sc.ScenarioError(f"--bag-dir {args.bag_dir}: {free / 1e6:.0f} MB free; the run needs about "
+                               f"{need / 1e6:.0f} MB (1 MB per simulated second)")
+    return scen, group, node_params, bag_root
 
-        check_reference(scen.config)  # condition (14) along the whole reference, before any node starts
-        group = parse_group(getattr(args, "group", None))
-        if group and args.composed:
-            raise sc.ScenarioError("--group and --composed exclude each other (--composed puts every node in one "
-                                   "process)")
-        if not 0 <= args.rt_priority <= 99:
-            raise sc.ScenarioError(f"--rt-priority = {args.rt_priority} is out of range; allowed: 0 (off) .. 99")
-        if args.domain_id is not None and args.domain_id not in DOMAIN_IDS:
-            raise sc.ScenarioError(f"--domain-id = {args.domain_id} is out of range; allowed: 1..101")
-        setup = prepare_run(scen, Path(args.bag_dir), compression=args.compression,
-                            engine=getattr(args, "engine", "fast"),
-                            node_params=parse_node_params(getattr(args, "node_param", None) or []))
-        Path(args.bag_dir).mkdir(parents=True, exist_ok=True)
-        free, need = shutil.disk_usage(args.bag_dir).free, setup.manifest["expected_bag_bytes"]
-        if free < need:
-            raise sc.ScenarioError(f"--bag-dir {args.bag_dir}: {free / 1e6:.0f} MB free; the run needs about "
-                                   f"{need / 1e6:.0f} MB (1 MB per simulated second)")
-    except sc.ScenarioError as exc:
+
+def _run_composed_process(setup: RunSetup, domain: int, args: Any, rt_priority: int, intr: Interrupts) -> Ending:
+    env = dict(child_env(domain), F18_ABORT_FILE=str(setup.work_dir / "abort_reason"),
+               F18_RT_PRIORITY=str(rt_priority))
+    cmd = [sys.executable, "-m", "f18_sil.ros.composed", str(setup.manifest_file), str(setup.params_file),
+           str(args.real_time or 0.0)]
+    log_dir = setup.bag_dir / "logs"
+    log_dir.mkdir(exist_ok=True)
+    with open(log_dir / "composed.log", "w") as log:
+        proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                                preexec_fn=_die_with_parent)
+        try:
+            fault, t_fault, refused = watch({"plant": proc}, {"plant": "composed"},
+                                            time.monotonic() + args.timeout, intr)
+            if fault:
+                _write_abort_reason(setup, fault)
+                stop_all([proc], 3.0)
+        finally:
+            if proc.poll() is None:
+                stop(proc, 1.0)
+    return Ending(2 if refused else proc.returncode, {"composed": proc.returncode}, fault, t_fault,
+                  time.monotonic(), refused)
+
+
+def _finish_outputs(setup: RunSetup, status: dict[str, Any], metrics: dict[str, Any] | None,
+                    contents: Any, plots: bool, name: str) -> None:
+    """metrics.json, status.json, the figures and the folder's marker (every file in it is the tool's own)."""
+    from f18_sil.core.safe_io import _tree, write_marker
+
+    d = setup.bag_dir
+    if metrics is not None:
+        (d / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    (d / "status.json").write_text(json.dumps(status, indent=2))
+    if plots and contents is not None:
+        from f18_sil.plots import plot_run
+
+        plot_run(contents.series, d / "figures", name)
+    files, _ = _tree(d)
+    write_marker(d, "f18-sil launch", sorted(f for f in files if not f.startswith(WORK_DIR_NAME + "/")))
+
+
+def _remove_work_dir(setup: RunSetup) -> None:
+    """The launch's own hidden folder (created by prepare_run, files of this launch only)."""
+    for f in ("params.yaml", "manifest.yaml", "abort_reason", "abort_reason.tmp"):
+        with contextlib.suppress(OSError):
+            (setup.work_dir / f).unlink()
+    with contextlib.suppress(OSError):
+        setup.work_dir.rmdir()
+
+
+def cmd_launch(args: Any) -> int:
+    from f18_sil.core.errors import F18SilError
+
+    try:
+        scen, group, node_params, bag_root = _check_launch_args(args)
+    except F18SilError as exc:
         print(f"f18-sil launch: {exc}", file=sys.stderr)
         return 2
     rt_priority = 0
@@ -307,7 +513,7 @@ def cmd_launch(args: Any) -> int:
         if why:
             print(f"f18-sil launch: {why}: the nodes run time-shared (expect more missed deadlines)", file=sys.stderr)
             rt_priority = 0
-    if setup.manifest["engine"] == "fast":
+    if args.engine == "fast":
         from f18_sil.core.fast import warm_up
 
         try:
@@ -318,65 +524,98 @@ def cmd_launch(args: Any) -> int:
             return 2
         if took > 2.0:
             print(f"compiled the fast path in {took:.0f} s (once per version of the sources)", flush=True)
-    t0 = time.perf_counter()
-    try:
-        with domain_lease(args.domain_id) as domain:
-            layout = ("composed" if args.composed else f"{'+'.join(group)} in one process, the others one each"
-                      if group else "one process per node")
-            print(f"{setup.run_id}: ROS_DOMAIN_ID={domain}, bag {setup.bag_dir}, {layout}", flush=True)
-            if args.composed:
-                env = child_env(domain)
-                cmd = [sys.executable, "-m", "f18_sil.ros.composed", str(setup.manifest_file), str(setup.params_file),
-                       str(args.real_time or 0.0)]
-                with open(setup.work_dir / "composed.log", "w") as log:
-                    proc = subprocess.Popen(cmd, env=dict(env, F18_RT_PRIORITY=str(rt_priority)), stdout=log,
-                                            stderr=subprocess.STDOUT, start_new_session=True,
-                                            preexec_fn=_die_with_parent)
-                    try:
-                        plant_rc = proc.wait(timeout=args.timeout)
-                    except subprocess.TimeoutExpired:
-                        plant_rc = stop(proc) or 3
-                codes = {"composed": plant_rc}
-            else:
-                plant_rc, codes = launch_processes(setup, domain, args.timeout, setup.work_dir / "logs",
-                                                   args.real_time or 0.0, rt_priority, group)
-    except sc.ScenarioError as exc:
-        print(f"f18-sil launch: {exc}", file=sys.stderr)
+    with Interrupts() as intr:
+        try:
+            with domain_lease(args.domain_id) as domain:
+                setup = prepare_run(scen, bag_root, compression=args.compression, engine=args.engine,
+                                    node_params=node_params)
+                layout = ("composed" if args.composed else f"{'+'.join(group)} in one process, the others one "
+                          "each" if group else "one process per node")
+                print(f"{setup.run_id}: ROS_DOMAIN_ID={domain}, bag {setup.bag_dir}, {layout}", flush=True)
+                t0 = time.perf_counter()
+                if args.composed:
+                    ending = _run_composed_process(setup, domain, args, rt_priority, intr)
+                else:
+                    ending = launch_processes(setup, domain, args.timeout, setup.bag_dir / "logs",
+                                              args.real_time or 0.0, rt_priority, group, intr)
+                wall = time.perf_counter() - t0
+        except F18SilError as exc:
+            print(f"f18-sil launch: {exc}", file=sys.stderr)
+            return 2
+        return _report(setup, ending, wall, args, scen, intr)
+
+
+def _report(setup: RunSetup, ending: Ending, wall: float, args: Any, scen: sc.Scenario, intr: Interrupts) -> int:
+    """After the run: the bag read back (its intact prefix, for an aborted run), metrics, status and figures
+    written, the table printed; the exit code."""
+    from f18_sil.bag import BagError, bag_metrics, read_bag
+    from f18_sil.core.metrics import PAPER_RESULTS, metrics_table
+
+    status: dict[str, Any] = {"run_id": setup.run_id, "exit_codes": ending.codes,
+                              "launcher_fault": ending.fault or None,
+                              "stopped_monotonic_s": ending.t_stopped,
+                              "stop_after_fault_s": (ending.t_stopped - ending.t_fault) if ending.t_fault else None}
+    if ending.refused:
+        print(f"f18-sil launch: {ending.fault}: a node refused its parameters; logs in {setup.bag_dir / 'logs'}",
+              file=sys.stderr)
+        _print_logs(setup.bag_dir / "logs")
+        status.update(end_state="REJECTED", reason=ending.fault)
+        _write_final(setup, status, None, None, False, scen.name)
         return 2
-    wall = time.perf_counter() - t0
-    if plant_rc == 2:
-        print(f"f18-sil launch: a node refused its parameters; logs in {setup.work_dir}", file=sys.stderr)
-        _print_logs(setup.work_dir)
-        return 2
+    contents, metrics, unreadable = None, None, ""
     try:
         contents = read_bag(setup.bag_dir)
+        metrics = bag_metrics(contents)
+        status.update(end_state=contents.end_state, reason=contents.reason, bag=contents.kind)
     except BagError as exc:
-        print(f"f18-sil launch: run ended (codes {codes}) but the bag is unreadable: {exc}", file=sys.stderr)
-        _print_logs(setup.work_dir)
-        return 3 if plant_rc == 3 else 1
-    metrics = bag_metrics(contents)
-    (setup.bag_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    if not args.no_plots:
-        from f18_sil.plots import plot_run
-
-        plot_run(contents.series, setup.bag_dir / "figures", scen.name)
+        unreadable = str(exc)
+        status.update(end_state="ABORTED", reason=ending.fault or unreadable, bag=exc.kind)
+    if ending.fault and status["end_state"] == "COMPLETED":  # a fault after the plant's last step: still a fault
+        status.update(end_state="ABORTED", reason=f"{ending.fault} (after the run's last step)")
+    if not _write_final(setup, status, metrics, contents, not args.no_plots, scen.name):
+        return 3
+    if unreadable:
+        print(f"f18-sil launch: run ended (codes {ending.codes}{'; ' + ending.fault if ending.fault else ''}) but "
+              f"the bag is unreadable: {unreadable}", file=sys.stderr)
+        _print_logs(setup.bag_dir / "logs")
+        return 1 if 1 in ending.codes.values() and not ending.fault else 3
+    assert contents is not None and metrics is not None
     paper = PAPER_RESULTS.get(scen.name)
     mode = f"real time x{args.real_time:g}" if args.real_time else "lockstep"
     cols = {"paper": paper, f"ours (graph, {mode})": metrics} if paper else {f"ours (graph, {mode})": metrics}
     sim = metrics["t_final_s"]
-    print(f"{setup.run_id}: {contents.end_state} ({contents.reason}); {sim:.2f} s simulated in {wall:.1f} s wall "
-          f"({sim / wall:.2f}x real time); exit codes {codes}")
+    print(f"{setup.run_id}: {status['end_state']} ({status['reason']}); {sim:.2f} s simulated in {wall:.1f} s wall "
+          f"({sim / wall:.2f}x real time); exit codes {ending.codes}")
+    if ending.fault:
+        print(f"  ended by the launcher: {ending.fault}; every node stopped "
+              f"{status['stop_after_fault_s']:.2f} s after it")
     print(metrics_table(cols))
     print(f"bag: {setup.bag_dir}")
     if contents.loop_stats:
         print(format_loop_stats(contents.loop_stats))
-    if contents.end_state != "COMPLETED":
-        _print_logs(setup.work_dir)
-    if contents.end_state == "COMPLETED" and plant_rc == 0:
+    if status["end_state"] != "COMPLETED":
+        _print_logs(setup.bag_dir / "logs")
+    if status["end_state"] == "COMPLETED" and ending.plant_rc == 0:
         return 0
     # a node that failed on its own (exit 1: an internal error) is an internal error; anything else that ended the
-    # run early (a fault, a killed or stopped node, a failed recording) is an abort
-    return 1 if 1 in codes.values() else 3
+    # run early (a fault, a killed or stopped node, a failed recording, an interrupt) is an abort
+    return 1 if 1 in ending.codes.values() and not ending.fault else 3
+
+
+def _write_final(setup: RunSetup, status: dict[str, Any], metrics: dict[str, Any] | None, contents: Any,
+                 plots: bool, name: str) -> bool:
+    """Write the run's outputs; on a failed write (a full disk) one message and False (exit 3): the bag is left
+    as the recorder closed it (TRUNCATED if its own write failed)."""
+    try:
+        _finish_outputs(setup, status, metrics, contents, plots, name)
+    except OSError as exc:
+        print(f"f18-sil launch: {setup.run_id}: {status.get('end_state')} ({status.get('reason')}); the results "
+              f"could not be written to {setup.bag_dir}: {exc.strerror or exc}; the bag is what the recorder "
+              "closed", file=sys.stderr)
+        return False
+    finally:
+        _remove_work_dir(setup)
+    return True
 
 
 def format_loop_stats(st: dict[str, Any]) -> str:
@@ -407,8 +646,8 @@ def format_loop_stats(st: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _print_logs(work_dir: Path, tail: int = 15) -> None:
-    for log in sorted(work_dir.rglob("*.log")):
+def _print_logs(log_dir: Path, tail: int = 15) -> None:
+    for log in sorted(log_dir.glob("*.log")):
         lines = log.read_text(errors="replace").splitlines()[-tail:]
         if lines:
             print(f"--- {log.name} (last {len(lines)} lines)", file=sys.stderr)

@@ -32,6 +32,7 @@ from array import array
 from typing import Any
 
 import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.clock import Clock as RclClock, ClockType
@@ -80,7 +81,8 @@ class F18Node(Node):
         self.n_outer = cfg.rates.plant_steps_per_outer
         self.n_steps = int(round(cfg.duration_s * cfg.rates.plant_hz))
         self.steady = RclClock(clock_type=ClockType.STEADY_TIME)
-        self.declare_parameter("engine", "fast")
+        self.declare_parameter("engine", "fast", ParameterDescriptor(
+            description=f"the arithmetic: one of {list(ENGINES)}", read_only=True))
         self.engine = str(self.get_parameter("engine").value)
         if self.engine not in ENGINES:
             raise sc.ScenarioError(f"engine = {self.engine!r} is out of range; allowed: one of {list(ENGINES)}")
@@ -146,17 +148,17 @@ class PlantNode(F18Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.declare_parameter("lockstep_timeout_s", 10.0)
-        self.declare_parameter("start_timeout_s", 60.0)
-        self.declare_parameter("wait_for_recorder", True)
-        self.declare_parameter("real_time_factor", 0.0)
-        self.declare_parameter("max_held_steps", 100)
+        try:
+            node_params = rosparams.declare_node_params(self, self.role)
+            self.declare_parameter("wait_for_recorder", True, ParameterDescriptor(
+                description="start only once the recorder is ready", read_only=True))
+            self.declare_parameter("real_time_factor", 0.0, ParameterDescriptor(
+                description="0: lockstep; (0, 100]: sim s per wall s", read_only=True))
+        except ParameterException as exc:
+            raise sc.ScenarioError(f"ROS parameter refused: {exc}") from exc
         # fault injection (scripts/fault_campaign.py): a nan in the state at this step (-1: never)
-        self.declare_parameter("inject_nan_state_at_step", -1)
-        self.inject_nan_k = int(self.get_parameter("inject_nan_state_at_step").value)
-        self.max_held_steps = int(self.get_parameter("max_held_steps").value)
-        if not 1 <= self.max_held_steps <= 1_000_000:
-            raise sc.ScenarioError(f"max_held_steps = {self.max_held_steps} is out of range; allowed: [1, 1000000]")
+        self.inject_nan_k = node_params["inject_nan_state_at_step"]
+        self.max_held_steps = node_params["max_held_steps"]
         self._last_cmd_k = {"inner": 0, "outer": 0}  # the step of the command in force (real time)
         self.delay = self.cfg.rates.command_delay_steps  # plant steps from a state to its commands' application
         self.rt_factor = float(self.get_parameter("real_time_factor").value)
@@ -165,10 +167,8 @@ class PlantNode(F18Node):
                                    "or (0, 100] (sim s per wall s)")
         self.stats = LoopStats(self.n_inner * self.dt_s, self.n_outer * self.dt_s, self.n_outer)
         self._t0_wall = 0.0
-        self.timeout_s = float(self.get_parameter("lockstep_timeout_s").value)
-        self.start_timeout_s = float(self.get_parameter("start_timeout_s").value)
-        if not self.timeout_s > 0 or not self.start_timeout_s > 0:
-            raise sc.ScenarioError("lockstep_timeout_s and start_timeout_s must be > 0")
+        self.timeout_s = node_params["lockstep_timeout_s"]
+        self.start_timeout_s = node_params["start_timeout_s"]
         plant = Plant(self.cfg.truth, self.cfg.plant_options)
         self._inside: Any = None  # a compiled envelope test (fast engine); the reference checks word a failure
         if self.engine == "fast":
@@ -672,8 +672,10 @@ class InnerNode(F18Node):
                                         self.cfg.surface_limits, self.cfg.truth.delta_e_trim_rad)
         self.pub_surface = self._pub("surface_cmd")
         # fault injection (scripts/fault_campaign.py): a nan command at this step (-1: never)
-        self.declare_parameter("inject_nan_command_at_step", -1)
-        self.inject_nan_k = int(self.get_parameter("inject_nan_command_at_step").value)
+        try:
+            self.inject_nan_k = rosparams.declare_node_params(self, self.role)["inject_nan_command_at_step"]
+        except ParameterException as exc:
+            raise sc.ScenarioError(f"ROS parameter refused: {exc}") from exc
         self.state_wire = BlockWire("state", rows=self.state_block_rows)
         self.surface_wire = SurfaceWire()
         self._sub("state", self._on_state, raw=True)

@@ -191,6 +191,7 @@ class RecorderNode(Node):
             pass
 
     QUIET_S = 5.0  # after the end state, close once nothing more has arrived for this long
+    ABORT_QUIET_S = 0.3  # the same after ABORTED (the controllers' last commands are in flight for milliseconds)
     STALL_S = 15.0  # while running, nothing at all for this long: a node (the plant) is stopped or hangs
     START_S = 90.0  # nothing at all since the recorder started (the plant's start_timeout_s is 60 s)
 
@@ -214,7 +215,7 @@ class RecorderNode(Node):
         if all(self.counts.get(t, 0) >= n for t, n in self.expected.items()):
             return True
         quiet = time.monotonic() - max(self.last_arrival, self.end_wall or 0.0)
-        return quiet > (self.QUIET_S if self.end_state == "COMPLETED" else 1.0)
+        return quiet > (self.QUIET_S if self.end_state == "COMPLETED" else self.ABORT_QUIET_S)
 
     def close(self, end_state: str | None = None, reason: str = "") -> None:
         """Finish the MCAP (summary, CRCs) and write metadata.yaml. Idempotent; called from ``finally``."""

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 
 from f18_sil.core import scenario as sc
@@ -86,7 +86,10 @@ def flatten(resolved: dict[str, Any], sections: tuple[str, ...]) -> dict[str, An
 def descriptor(name: str, spec: tuple) -> ParameterDescriptor:
     typ, check, default = spec
     head = name.split(".")[0]
-    d = ParameterDescriptor(description=f"{_MEANING.get(head, head)}: scenario key '{name}' (docs/SCENARIOS.md)")
+    # read-only: a node reads its parameters once, at start-up, so `ros2 param set` is refused rather than
+    # accepted and ignored
+    d = ParameterDescriptor(description=f"{_MEANING.get(head, head)}: scenario key '{name}' (docs/SCENARIOS.md)",
+                            read_only=True)
     if typ is int and isinstance(check, tuple) and callable(check[0]):
         d.additional_constraints = f"an integer in {check[1]}"
     elif typ is sc._NUM and isinstance(check, tuple) and callable(check[0]):
@@ -102,6 +105,54 @@ def descriptor(name: str, spec: tuple) -> ParameterDescriptor:
     elif isinstance(check, tuple):
         d.additional_constraints = f"one of {list(check)}"
     return d
+
+
+#: Node parameters outside the scenario: name -> (type, lowest, highest, default, roles, meaning). The launcher
+#: checks ``--node-param`` against this table before anything starts; each node declares its own read-only, with
+#: the range in the descriptor.
+NODE_PARAMS: dict[str, tuple[type, float, float, Any, tuple[str, ...], str]] = {
+    "lockstep_timeout_s": (float, 0.01, 3600.0, 10.0, ("plant",),
+                           "lockstep watchdog: a command missing this long (steady clock) ends the run ABORTED [s]"),
+    "start_timeout_s": (float, 0.1, 3600.0, 60.0, ("plant",),
+                        "start-up: the graph not connected within this long ends the run ABORTED [s]"),
+    "max_held_steps": (int, 1, 1_000_000, 100, ("plant",),
+                       "real time: plant steps a late command may be held before the run ends ABORTED"),
+    "inject_nan_state_at_step": (int, -1, 1_000_000_000, -1, ("plant",),
+                                 "fault injection: a nan in the plant state at this step (-1: never)"),
+    "inject_nan_command_at_step": (int, -1, 1_000_000_000, -1, ("inner",),
+                                   "fault injection: a nan surface command at this step (-1: never)"),
+}
+
+
+def node_param_value(name: str, raw: Any) -> Any:
+    """A node parameter's value, checked against :data:`NODE_PARAMS`; ScenarioError naming it and its range."""
+    if name not in NODE_PARAMS:
+        raise sc.ScenarioError(f"--node-param {name!r}: unknown name; allowed: {sorted(NODE_PARAMS)}")
+    typ, lo, hi, _, _, _ = NODE_PARAMS[name]
+    allowed = f"{'an integer' if typ is int else 'a number'} in [{lo:g}, {hi:g}]"
+    try:
+        v = typ(raw)
+    except (ValueError, TypeError, OverflowError):
+        raise sc.ScenarioError(f"--node-param {name} = {str(raw)[:40]!r} is out of range; allowed: {allowed}") from None
+    if isinstance(v, float) and not math.isfinite(v) or not lo <= v <= hi:
+        raise sc.ScenarioError(f"--node-param {name} = {str(raw)[:40]!r} is out of range; allowed: {allowed}")
+    return v
+
+
+def declare_node_params(node: Node, role: str) -> dict[str, Any]:
+    """Declare the node parameters of ``role`` (read-only, ranged) and return their values, checked."""
+    out = {}
+    for name, (typ, lo, hi, default, roles, meaning) in NODE_PARAMS.items():
+        if role not in roles:
+            continue
+        d = ParameterDescriptor(description=meaning, read_only=True)
+        if typ is int:
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+        node.declare_parameter(name, default, d)
+        out[name] = node_param_value(name, node.get_parameter(name).value)
+    return out
 
 
 def declare(node: Node, role: str) -> None:

@@ -21,6 +21,7 @@ import rclpy
 import yaml
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from f18_sil.core.errors import ScenarioError
@@ -68,12 +69,40 @@ def _interrupt(signum: int, _frame: Any) -> None:
     raise KeyboardInterrupt(f"signal {signum}")
 
 
+ABORT_FILE_ENV = "F18_ABORT_FILE"
+#: after an abort, how long the plant waits for its readers to acknowledge its last messages: a reader that died
+#: never does, and the recorder on this host does so within milliseconds
+ABORT_ACK_S = 0.3
+
+
+def abort_reason(default: str) -> str:
+    """Why the launcher stopped this run, from the file it names in ``F18_ABORT_FILE`` (written before it sends
+    SIGINT: a node died, a node was stopped, the launcher itself was interrupted); ``default`` without one."""
+    from f18_sil.core.errors import F18SilError
+    from f18_sil.core.safe_io import read_text_capped
+
+    path = os.environ.get(ABORT_FILE_ENV, "")
+    if not path or not os.path.exists(path):
+        return default
+    try:
+        text = read_text_capped(path, ABORT_FILE_ENV, 4096).strip()
+    except F18SilError:
+        return default
+    return text or default
+
+
+def ignore_stop_signals() -> None:
+    """Teardown: a further SIGINT/SIGTERM (the launcher's stop) must not interrupt closing the node half-way."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
 def init_keeping_context(argv: list[str]) -> None:
     """rclpy.init without rclpy's own SIGINT handler (which shuts the context down at once): SIGINT and SIGTERM
     raise KeyboardInterrupt instead, so that a node can still publish its end state before it exits."""
     import signal
-
-    from rclpy.signals import SignalHandlerOptions
 
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _interrupt)
@@ -124,7 +153,7 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
         spin_until(executor, lambda: node.end_state is not None, plant=node)
         # let the readers (the recorder above all) acknowledge the last messages; one budget for all, short after
         # an abort, when a reader may be the node that died (a dead reader never acknowledges)
-        deadline = time.monotonic() + (5.0 if node.end_state == "COMPLETED" else 1.0)
+        deadline = time.monotonic() + (5.0 if node.end_state == "COMPLETED" else ABORT_ACK_S)
         for pub in (node.pub_status, node.pub_state, node.pub_clock):
             left = deadline - time.monotonic()
             if left <= 0:
@@ -139,15 +168,16 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
         if node is not None and node.end_state is None:  # stopped mid-run: say so, on the record
             rc = EXIT_ABORTED
             try:
-                node._finish("ABORTED", f"interrupted at step {node.stepper.k} (SIGINT/SIGTERM: stopped by the "
-                                        "launcher or the user)")
-                node.pub_status.wait_for_all_acked(rclpy.duration.Duration(seconds=1.0))
+                why = abort_reason("SIGINT/SIGTERM: stopped by the launcher or the user")
+                node._finish("ABORTED", f"stopped at step {node.stepper.k}: {why}")
+                node.pub_status.wait_for_all_acked(rclpy.duration.Duration(seconds=ABORT_ACK_S))
             except Exception:  # noqa: BLE001 - the context may be gone already; the recorder marks the bag then
                 pass
     except Exception:  # noqa: BLE001 - a crash is an internal error with its traceback, never a silent exit
         traceback.print_exc()
         rc = EXIT_INTERNAL
     finally:
+        ignore_stop_signals()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
@@ -181,6 +211,7 @@ def group_main(roles: list[str], argv: list[str]) -> int:
         traceback.print_exc()
         rc = EXIT_INTERNAL
     finally:
+        ignore_stop_signals()
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown()
@@ -211,6 +242,10 @@ def inner_main() -> int:
     return node_main("inner")
 
 
+RECORDER_DRAIN_QUIET_S = 0.1  # after a stop request: close once nothing has arrived for this long
+RECORDER_DRAIN_MAX_S = 1.0  # ... or after this long at the most
+
+
 def recorder_main(argv: list[str] | None = None) -> int:
     """``f18-recorder --manifest RUN.yaml [--ros-args ...]``: records until the run ends, then closes the bag."""
     from rclpy.utilities import remove_ros_args
@@ -221,8 +256,26 @@ def recorder_main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="f18-recorder")
     ap.add_argument("--manifest", required=True, help="run manifest written by the launcher")
     args = ap.parse_args(remove_ros_args(argv)[1:])
-    man = yaml.safe_load(Path(args.manifest).read_text())
-    init_keeping_context(argv)
+    from f18_sil.core.errors import F18SilError
+    from f18_sil.core.safe_io import read_text_capped
+
+    try:
+        man = yaml.safe_load(read_text_capped(args.manifest, "--manifest", 1 << 24))
+    except (F18SilError, yaml.YAMLError) as exc:
+        print(f"f18-recorder: {exc}", file=sys.stderr)
+        return EXIT_REJECTED
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop_asked: list[float] = []
+
+    def ask_stop(signum: int, _frame: Any) -> None:
+        # a stop request does not interrupt the recording at once: what DDS has delivered but the recorder not yet
+        # taken (the plant's last steps and its ABORTED status) is drained first, briefly
+        stop_asked.append(time.monotonic())
+
+    import signal as _signal
+
+    _signal.signal(_signal.SIGINT, ask_stop)
+    _signal.signal(_signal.SIGTERM, ask_stop)
     node = None
     rc = EXIT_OK
     try:
@@ -235,13 +288,26 @@ def recorder_main(argv: list[str] | None = None) -> int:
         executor = EventsExecutor()
         executor.add_node(node)
         freeze_heap()
-        spin_until(executor, node.complete)
+        rec = node
+
+        def done() -> bool:
+            if rec.complete():
+                return True
+            if not stop_asked:
+                return False
+            now = time.monotonic()
+            return now - rec.last_arrival > RECORDER_DRAIN_QUIET_S or now - stop_asked[0] > RECORDER_DRAIN_MAX_S
+
+        spin_until(executor, done, poll_s=0.02)
+        if stop_asked and rec.end_state is None:
+            rec.end_state, rec.end_reason = "ABORTED", abort_reason("the recorder was stopped before the run ended")
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # noqa: BLE001
         traceback.print_exc()
         rc = EXIT_INTERNAL
     finally:
+        ignore_stop_signals()
         if node is not None:
             node.close()  # in finally: a SIGINT still leaves a closed, marked bag
             rc = rc or (EXIT_OK if node.final_state == "COMPLETED" else EXIT_ABORTED)
@@ -273,7 +339,10 @@ def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "
     own_context = context is None
     if own_context:
         context = rclpy.Context()
-        rclpy.init(context=context, domain_id=domain_id)  # arguments go to each node (cli_args)
+        # arguments go to each node (cli_args); no rclpy signal handler: SIGINT raises KeyboardInterrupt, so that
+        # the plant still says ABORTED on the record
+        rclpy.init(context=context, domain_id=domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
     nodes: dict[str, Any] = {}
     executor = EventsExecutor(context=context)
     try:
@@ -297,8 +366,16 @@ def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "
         raise_priority()
         plant = nodes["plant"]
         rec = nodes.get("recorder")
-        spin_until(executor, lambda: (plant.end_state is not None and (rec is None or rec.complete()))
-                    or (rec is not None and rec.failed is not None), plant=plant)
+        try:
+            spin_until(executor, lambda: (plant.end_state is not None and (rec is None or rec.complete()))
+                       or (rec is not None and rec.failed is not None), plant=plant)
+        except KeyboardInterrupt:  # SIGINT/SIGTERM (f18_sil.ros.composed): the run ends ABORTED, on the record
+            if plant.end_state is None:
+                plant._finish("ABORTED", f"stopped at step {plant.stepper.k}: "
+                                         f"{abort_reason('SIGINT/SIGTERM: stopped by the launcher or the user')}")
+            t_end = time.monotonic() + RECORDER_DRAIN_MAX_S
+            while rec is not None and not rec.complete() and time.monotonic() < t_end:
+                executor.spin_until_future_complete(Future(), timeout_sec=0.02)
         if rec is not None and rec.failed is not None:  # a run that cannot be recorded is stopped
             return "ABORTED", f"recording failed: {rec.failed}", nodes
         return plant.end_state or "ABORTED", plant.end_reason, nodes

@@ -259,4 +259,7 @@ def load_params(path: str | Path | None = None, condition: str = "FC1", m_alpha:
     vals = {k: v for k, v in vals.items() if not k.startswith("m_alpha_")}
     vals.setdefault("source", f"{p.name}:{condition}")
     vals.setdefault("m_alpha_choice", m_alpha)
-    return from_mapping(vals, name=condition)
+    try:
+        return from_mapping(vals, name=condition)
+    except ParameterError as exc:
+        raise ParameterError(f"params.file = {str(p)!r}: {exc}") from None

@@ -3,6 +3,7 @@ bag, fuzzed files that must never make the reader raise anything but BagError, a
 
 from __future__ import annotations
 
+import os
 import random
 import resource
 import subprocess
@@ -10,6 +11,7 @@ import sys
 
 import numpy as np
 import pytest
+import yaml
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
@@ -96,7 +98,9 @@ def test_the_reader_gate_never_raises_anything_but_bag_error(bag, tmp_path, seed
     except BagError as exc:
         assert exc.kind in ("CORRUPT", "FOREIGN")
         return
-    # whatever reads as complete or as a prefix is the recorded content, never silently changed values
+    # a complete file that was changed never reads COMPLETE; a prefix is the recorded content, never changed values
+    assert c.kind == "TRUNCATED" or cut < 1.0
+    assert c.scenario == bag["contents"].scenario
     full = bag["contents"].series
     n = len(c.series["t_s"])
     np.testing.assert_array_equal(c.series["x"], full["x"][:n])
@@ -136,3 +140,149 @@ def test_a_write_that_fails_mid_run_stops_the_run_and_leaves_a_truncated_bag(tmp
     s = scan(bag_dir)
     assert s.kind == "TRUNCATED"
     assert not (bag_dir / "metadata.yaml").exists()  # rosbag2's "closed cleanly" file is not written either
+
+
+# --- integrity: every byte of a complete bag is covered by a checked CRC or digest ----------------------------
+def _rewrite(s, path, compression: str = "none", run_changes: dict | None = None, topic_changes: dict | None = None,
+             tail: bytes = b"") -> None:
+    """A bag written again by the recorder's writer from a scan (CRCs and digests valid), with changes."""
+    from f18_sil.bag import END_RECORD, LOOP_STATS_RECORD, RUN_RECORD, sealed
+    from f18_sil.mcap_writer import FastMcapWriter
+
+    with open(path, "wb") as f:
+        w = FastMcapWriter(f, chunk_size=64 * 1024, compression=compression)
+        w.start(profile="ros2", library="test")
+        w.add_metadata(RUN_RECORD, sealed({**s.metadata[RUN_RECORD], **(run_changes or {})}))
+        sids = {i: w.register_schema(sc_.name, sc_.encoding, sc_.data) for i, sc_ in s.schemas.items()}
+        cids = {i: w.register_channel((topic_changes or {}).get(c.topic, c.topic), c.message_encoding,
+                                      sids[c.schema_id], c.metadata) for i, c in s.channels.items()}
+        for m in s.messages:
+            w.add_message(cids[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
+        w.add_metadata(END_RECORD, sealed(s.metadata[END_RECORD]))
+        w.add_metadata(LOOP_STATS_RECORD, sealed(s.metadata[LOOP_STATS_RECORD]))
+        w.finish()
+        f.write(tail)
+
+
+def test_a_flipped_bit_anywhere_never_reads_complete(bag, tmp_path):
+    data = bag["bytes"]
+    rng = random.Random(3)
+    # spread over the whole file, and densely over the run manifest (the scenario that ran)
+    start = data.index(b"scenario_yaml")
+    positions = sorted({rng.randrange(8, len(data)) for _ in range(150)}
+                       | {rng.randrange(start, start + 3000) for _ in range(150)}
+                       | {len(data) - i for i in range(1, 60)})
+    p = tmp_path / "flip.mcap"
+    seen = {}
+    for i in positions:
+        b = bytearray(data)
+        b[i] ^= 1 << rng.randrange(8)
+        p.write_bytes(bytes(b))
+        s = scan(p)
+        seen[s.kind] = seen.get(s.kind, 0) + 1
+        assert s.kind != "COMPLETE", f"a flip at byte {i} of {len(data)} read COMPLETE"
+        try:
+            c = read_bag(p)
+        except BagError:
+            continue
+        assert c.kind == "TRUNCATED"  # a prefix: the recorded content, never a changed one
+        assert c.scenario == bag["contents"].scenario
+        n = len(c.series["t_s"])
+        np.testing.assert_array_equal(c.series["x"], bag["contents"].series["x"][:n])
+    assert seen.get("CORRUPT", 0) > 0.9 * len(positions), seen
+
+
+@pytest.mark.parametrize("cut", range(1, 9))
+def test_a_bag_cut_by_a_few_bytes_is_truncated(bag, tmp_path, cut):
+    p = tmp_path / "cut.mcap"
+    p.write_bytes(bag["bytes"][:-cut])
+    assert scan(p).kind == "TRUNCATED"
+
+
+def test_bytes_after_the_end_and_zeros_after_the_magic_are_corrupt_and_cheap(bag, tmp_path):
+    p = tmp_path / "tail.mcap"
+    p.write_bytes(bag["bytes"] + bytes(1 << 20))
+    s = scan(p)
+    assert s.kind == "CORRUPT" and "after the end magic" in s.detail
+    z = tmp_path / "zeros.mcap"
+    with open(z, "wb") as f:
+        f.write(b"\x89MCAP0\r\n")
+        f.truncate(3 * 2**30)  # sparse: 3 GiB of zeros after the magic
+    s = scan(z)
+    assert s.kind == "FOREIGN" or s.kind == "CORRUPT"
+    assert s.bytes_read <= 8, s.bytes_read  # the reading stopped at the first (invalid) record
+
+
+def test_crafted_content_with_valid_crcs_is_refused(bag, tmp_path):
+    s = scan(bag["path"])
+    ok = tmp_path / "ok.mcap"
+    _rewrite(s, ok)
+    assert scan(ok).kind == "COMPLETE"
+    np.testing.assert_array_equal(read_bag(ok).series["x"], bag["contents"].series["x"])
+    for name, kw, why in (("dt", {"run_changes": {"dt_ns": "-5"}}, "dt_ns"),
+                          ("dt2", {"run_changes": {"dt_ns": "2000000"}}, "dt_ns"),
+                          ("scen", {"run_changes": {"scenario_yaml": "outer: {k_v0: -1}"}}, "k_v0"),
+                          ("nested", {"run_changes": {"scenario_yaml": "a:" + " [" * 3000}}, "nested"),
+                          ("params", {"run_changes": {"params_json": '{"mass_slug": 1}'}}, "lacks"),
+                          ("topic", {"topic_changes": {"/f18/surface_cmd": "/f18/surface_cmd2"}}, "not a topic")):
+        p = tmp_path / f"{name}.mcap"
+        _rewrite(s, p, **kw)
+        with pytest.raises(BagError, match=why):
+            read_bag(p)
+
+
+def test_a_renamed_channel_in_the_summary_is_corrupt(bag, tmp_path):
+    data = bag["bytes"]
+    i = data.rindex(b"/f18/surface_cmd")  # the summary repeats every channel: its copy is the last occurrence
+    b = bytearray(data)
+    b[i + 5:i + 12] = b"surfacX"
+    p = tmp_path / "renamed.mcap"
+    p.write_bytes(bytes(b))
+    assert scan(p).kind == "CORRUPT"
+
+
+def test_zstd_bag_flips_are_classified_without_a_traceback(bag, tmp_path):
+    s = scan(bag["path"])
+    z = tmp_path / "z.mcap"
+    _rewrite(s, z, compression="zstd")
+    assert scan(z).kind == "COMPLETE"
+    data = z.read_bytes()
+    rng = random.Random(11)
+    for _ in range(120):
+        b = bytearray(data)
+        b[rng.randrange(8, len(b))] ^= 1 << rng.randrange(8)
+        p = tmp_path / "zf.mcap"
+        p.write_bytes(bytes(b))
+        assert scan(p).kind in ("CORRUPT", "TRUNCATED")
+        try:
+            read_bag(p)
+        except BagError:
+            pass
+
+
+def test_reading_a_bag_opens_no_other_file(bag, tmp_path):
+    """The recorded scenario names a params.file; the reader takes the recorded table and never opens the path
+    (a FIFO here: opening it would hang)."""
+    fifo = tmp_path / "params.fifo"
+    os.mkfifo(fifo)
+    s = scan(bag["path"])
+    doc = yaml.safe_load(s.metadata["f18_sil.run"]["scenario_yaml"])
+    doc["params"]["file"] = str(fifo)
+    p = tmp_path / "named.mcap"
+    _rewrite(s, p, run_changes={"scenario_yaml": yaml.safe_dump(doc)})
+    c = read_bag(p)
+    np.testing.assert_array_equal(c.series["x"], bag["contents"].series["x"])
+
+
+def test_special_files_named_like_bags_are_refused_at_once(tmp_path):
+    folder = tmp_path / "bagdir"
+    folder.mkdir()
+    (folder / "a.mcap").mkdir()  # a folder named a.mcap
+    (folder / "b.mcap").symlink_to(folder / "b.mcap")  # a looping symlink
+    os.mkfifo(folder / "c.mcap")  # a FIFO: must not hang the reader
+    for target in (folder, folder / "a.mcap", folder / "b.mcap", folder / "c.mcap", tmp_path / "missing"):
+        with pytest.raises(BagError):
+            read_bag(target)
+    cmd = [sys.executable, "-m", "f18_sil.cli", "metrics", str(folder / "c.mcap")]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
