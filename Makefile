@@ -25,7 +25,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 study: $(STAMP)
-	$(BIN)/python scripts/reproduce_paper.py
+	$(BIN)/python scripts/reproduce_paper.py --overwrite
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -1,9 +1,15 @@
 #!/usr/bin/env python3
-"""Fault campaign (issue 5): inject each fault at several onsets into real launches, check the end state and the bag.
+"""Fault campaign: inject each fault at several onsets into real launches, check the end state and the bag; and
+drive every command with hostile input.
 
 Faults, all through ``f18-sil launch`` (one process per node) unless noted:
-  kill-<role>     SIGKILL of a node process mid-run
+  kill-<role>     SIGKILL of a node process mid-run (death -> every node stopped: from the run's status.json)
   stop-<role>     SIGSTOP of a node process mid-run (a hang)
+  signal-<SIG>    SIGINT or SIGTERM to the launcher mid-run
+  input:<case>    a hostile input to a command (a scenario file, --set, --node-param, a bag, a read path)
+  out:<case>      a hostile output path (a user's folder, a file, a symlink, ...): refused, nothing touched
+  disk-simulate   simulate under a 20 kB file-size limit: exit 3, nothing written
+  dos:<case>      a FIFO, a 3 GiB sparse file, zeros after the MCAP magic: refused at once
   nan-state       a nan in the plant state at a step (fault-injection parameter of the plant)
   nan-command     a nan surface command at a step (fault-injection parameter of the inner node)
   disk-full       a 300 kB file-size limit (RLIMIT_FSIZE) on the run: the recorder's write fails
@@ -38,7 +44,8 @@ sys.path.insert(0, str(ROOT))
 
 CASE = "paper-fc1-turn"
 TIMEOUT_S = 2.0  # the plant's lockstep_timeout_s in this campaign
-STALL_S = 15.0  # the recorder's stall threshold (RecorderNode.STALL_S)
+DEATH_TARGET_S = 1.0  # a node's death (or a signal to the launcher) -> every node stopped
+STOPPED_S = 0.5  # the launcher's threshold for a node stopped by a signal (f18_sil.ros.launch.STOPPED_S)
 
 
 def _children(pid: int) -> list[tuple[int, str]]:
@@ -106,6 +113,20 @@ def _signal_node(role: str, sig: int):
     return inject
 
 
+def _signal_launcher(sig: int):
+    def inject(launcher_pid: int) -> float:
+        os.kill(launcher_pid, sig)
+        return time.monotonic()
+    return inject
+
+
+def _status(bag: Path | None) -> dict:
+    try:
+        return json.loads((bag / "status.json").read_text()) if bag is not None else {}
+    except (OSError, ValueError):
+        return {}
+
+
 def message_fault(bag_root: Path, topic: str, fault: str, onset: int, param, duration_s: float) -> dict:
     cmd = [sys.executable, "-m", "f18_sil.ros.faultproxy", topic, fault, str(onset)] + ([param] if param else []) + [
         "--set", f"duration_s={duration_s}", "--bag-dir", str(bag_root), "--lockstep-timeout", str(TIMEOUT_S)]
@@ -116,6 +137,135 @@ def message_fault(bag_root: Path, topic: str, fault: str, onset: int, param, dur
                                                 "bag": None}
     out["wall_s"] = time.monotonic() - t0
     return out
+
+
+def _snapshot(root: Path) -> dict[str, bytes | None]:
+    out: dict[str, bytes | None] = {}
+    for dirpath, dnames, fnames in os.walk(root, followlinks=False):
+        for d in dnames:
+            out[os.path.relpath(os.path.join(dirpath, d), root)] = None
+        for f in fnames:
+            q = os.path.join(dirpath, f)
+            out[os.path.relpath(q, root)] = (os.readlink(q).encode() if os.path.islink(q) else
+                                             Path(q).read_bytes() if os.path.isfile(q) else b"<special>")
+    return out
+
+
+def _user_tree(root: Path) -> Path:
+    """A user's folder the tool must never touch: documents, a file, a symlink loop, a FIFO, a big sparse file."""
+    home = root / "home"
+    (home / "docs").mkdir(parents=True)
+    (home / "docs" / "thesis.tex").write_text("years of work")
+    (home / "notes.txt").write_text("keep me")
+    (home / "a_file").write_text("a file, not a folder")
+    (home / "loop").symlink_to(home / "loop")
+    os.mkfifo(home / "fifo")
+    with open(home / "sparse.bin", "wb") as f:
+        f.truncate(3 * 2**30)
+    with open(home / "zeros.mcap", "wb") as f:
+        f.write(b"\x89MCAP0\r\n")
+        f.truncate(3 * 2**30)
+    return home
+
+
+def hostile_cases(work: Path, bag: Path | None) -> list[dict]:
+    """Every hostile input and output path of issue 13 through the CLI, each in its own process: the exit code,
+    no traceback, one message, and nothing touched in the user's folder."""
+    home = _user_tree(work / "hostile")
+    scen_dir = work / "hostile" / "scenarios"
+    scen_dir.mkdir()
+    files = {"binary": b"\xff\xfe\x00\x01binary", "latin1": "name: caf\xe9".encode("latin-1"), "empty": b"",
+             "list": b"[]", "false": b"false", "zero": b"0", "bigint": b"duration_s: 1" + b"0" * 400,
+             "null": b"outer: {k_v0: null}", "deep": b"a:" + b" [" * 5000, "name-slash": b"name: a/b",
+             "name-long": b"name: " + b"n" * 300,
+             "segments": b"maneuver: {type: piecewise, segments: [{t_start_s: 0, V_ft_s: abc}]}",
+             "segments-type": b"maneuver: {type: piecewise, segments: [7]}",
+             "python-tag": b"!!python/object:os.system {}"}
+    for k, v in files.items():
+        (scen_dir / f"{k}.yaml").write_bytes(v)
+    shared = json.loads((ROOT / "f18_sim" / "data" / "f18_params.json").read_text())
+    del shared["FC1"]["trim"]
+    (scen_dir / "params-keyerror.json").write_text(json.dumps(shared))
+    out = str(work / "hostile" / "out")
+    sim = [sys.executable, "-m", "f18_sil.cli", "simulate"]
+    tiny = ["--set", "duration_s=0.05", "--no-plots"]
+    cases: list[tuple[str, list[str], int]] = []
+    for k in files:
+        cases.append((f"input:scenario-{k}", sim + [str(scen_dir / f"{k}.yaml"), "--out", out] + tiny, 2))
+    for name, val in (("params-devzero-like", str(home / "fifo")), ("params-sparse-3GiB", str(home / "sparse.bin")),
+                      ("params-loop", str(home / "loop")), ("params-keyerror", str(scen_dir / "params-keyerror.json")),
+                      ("params-folder", str(home / "docs"))):
+        cases.append((f"input:{name}", sim + ["paper-fc1-turn", "--set", f"params.file={val}", "--out", out]
+                      + tiny, 2))
+    for name, kv in (("set-empty", "outer.k_v0="), ("set-null", "outer.k_v0=null"),
+                     ("set-bigint", "duration_s=" + "9" * 400), ("set-name-slash", "name=a/b"),
+                     ("set-section", "outer=1")):
+        cases.append((f"input:{name}", sim + ["paper-fc1-turn", "--set", kv, "--out", out, "--no-plots"], 2))
+    cases.append(("input:campaign-seed-negative", [sys.executable, "-m", "f18_sil.cli", "campaign", "paper-fc1-turn",
+                                                   "--runs", "2", "--seed", "-1", "--out", out], 2))
+    la = [sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--set", "duration_s=0.1", "--bag-dir",
+          str(work / "hostile" / "bags")]
+    for name, extra in (("node-param-1e30", ["--node-param", "inject_nan_state_at_step=1e30"]),
+                        ("node-param-nan", ["--node-param", "lockstep_timeout_s=nan"]),
+                        ("node-param-negative", ["--node-param", "max_held_steps=-5"]),
+                        ("real-time-nan", ["--real-time", "nan"]),
+                        ("bag-dir-a-file", ["--bag-dir", str(home / "a_file")])):
+        cases.append((f"input:launch-{name}", la + extra, 2))
+    me = [sys.executable, "-m", "f18_sil.cli", "metrics"]
+    for name, target in (("dos:bag-fifo", home / "fifo"), ("dos:bag-zeros-3GiB", home / "zeros.mcap"),
+                         ("dos:bag-loop", home / "loop"), ("input:bag-folder", home / "docs")):
+        cases.append((name, me + [str(target)], 2))
+    if bag is not None:
+        crafted = work / "hostile" / "crafted"
+        crafted.mkdir()
+        data = next(bag.glob("*.mcap")).read_bytes()
+        (crafted / "tail.mcap").write_bytes(data + bytes(1 << 20))
+        for i in range(1, 9):
+            (crafted / f"cut{i}.mcap").write_bytes(data[:-i])
+        cases.append(("input:bag-zeros-appended", me + [str(crafted / "tail.mcap")], 2))
+        for i in range(1, 9):
+            cases.append((f"input:bag-cut-{i}-bytes", me + [str(crafted / f"cut{i}.mcap")], 3))
+        cases.append(("input:metrics-json-pipe", ["bash", "-o", "pipefail", "-c",
+                                                  " ".join(me + [str(bag), "--json"]) + " | head -c 20"], 0))
+    for name, target, extra in (("out:user-folder", home, []), ("out:user-folder-overwrite", home, ["--overwrite"]),
+                                ("out:a-file", home / "a_file", []), ("out:inside-a-file", home / "a_file" / "x", []),
+                                ("out:symlink-loop", home / "loop", []), ("out:fifo", home / "fifo", []),
+                                ("out:too-long", home / ("x" * 300), []), ("out:empty", "", [])):
+        cases.append((name, sim + ["paper-fc1-turn", "--out", str(target), *extra] + tiny, 2))
+        cases.append((name.replace("out:", "out:campaign-"), [sys.executable, "-m", "f18_sil.cli", "campaign",
+                                                               "paper-fc1-turn", "--runs", "2", "--out", str(target),
+                                                               *extra], 2))
+        if bag is not None:
+            cases.append((name.replace("out:", "out:plot-"), [sys.executable, "-m", "f18_sil.cli", "plot", str(bag),
+                                                               "--out", str(target), *extra], 2))
+    cases.append(("out:reproduce-paper-into-user-folder", [sys.executable, str(ROOT / "scripts" / "reproduce_paper.py"),
+                                                           "--quick", "--out", str(home)], 2))
+    def fsize() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
+
+    rows = []
+    for name, cmd, expect in cases + [("disk-simulate", sim + ["paper-fc1-turn", "--set", "duration_s=5",
+                                                               "--no-plots", "--out", out], 3)]:
+        before = _snapshot(home)
+        t0 = time.monotonic()
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=str(work / "hostile"),
+                           preexec_fn=fsize if name == "disk-simulate" else None)
+        wall = time.monotonic() - t0
+        text = r.stdout + r.stderr
+        after = _snapshot(home)
+        touched = sorted(k for k in set(before) | set(after) if before.get(k, b"?") != after.get(k, b"?"))
+        traceback = "Traceback" in text
+        err_lines = [ln for ln in r.stderr.strip().splitlines() if ln.strip()]
+        one_line = expect == 0 or len(err_lines) == 1
+        ok = r.returncode == expect and not traceback and not touched and one_line
+        rows.append({"fault": name, "onset_s": "-", "rc": r.returncode, "expected_rc": expect,
+                     "end": "REJECTED" if r.returncode == 2 else "ABORTED" if r.returncode == 3 else "OK",
+                     "bag": "-", "end_ok": ok, "bag_ok": True, "stop_latency_s": None, "threshold_s": None,
+                     "traceback": traceback, "touched": touched, "wall_s": wall,
+                     "reason": (err_lines[-1] if err_lines else r.stdout.strip()[-100:])[:160]})
+        print(f"  {name:<40} rc {r.returncode} ({expect}) {wall:6.2f} s {'ok' if ok else 'UNEXPECTED'}"
+              + (" TRACEBACK" if traceback else "") + (f" TOUCHED {touched}" if touched else ""), flush=True)
+    return rows
 
 
 def record_message(rows: list[dict], fault: str, topic: str, onset: int, expect: str, res: dict,
@@ -195,34 +345,44 @@ def run_campaign(quick: bool, only: list[str] | None = None) -> tuple[list[dict]
     def record(fault: str, onset, expect_rc: int, expect_end: str, expect_kind: str, res: dict, threshold,
                reason_re: str) -> None:
         kind, end = _classify(res["bag"])
-        latency = (res["t_end"] - res["t_fault"]) if res.get("t_fault") else None
+        latency = None
+        if res.get("t_fault"):  # the fault -> every node stopped (the launcher's stamp in status.json)
+            st = _status(res["bag"])
+            latency = (st["stopped_monotonic_s"] - res["t_fault"]) if st.get("stopped_monotonic_s") else \
+                (res["t_end"] - res["t_fault"])
         reason = re.findall(r": (COMPLETED|ABORTED|TRUNCATED) \((.*?)\); ", res["out"])
         text = reason[-1][1] if reason else res["out"].strip().splitlines()[-1:] and res["out"].strip()[-300:]
         ok_end = res["rc"] == expect_rc and (expect_end in (end, "*")) and re.search(reason_re, res["out"]) is not None
         rows.append({"fault": fault, "onset_s": onset, "rc": res["rc"], "expected_rc": expect_rc, "end": end,
                      "bag": kind, "end_ok": bool(ok_end), "bag_ok": kind == expect_kind,
-                     "stop_latency_s": latency, "threshold_s": threshold, "reason": str(text)[:160]})
+                     "stop_latency_s": latency, "threshold_s": threshold, "reason": str(text)[:160],
+                     "traceback": "Traceback" in res["out"],
+                     "exit_s": res["t_end"] - (res["t_fault"] or res["t_end"])})
         print(f"  {fault:<16} onset {onset!s:<4} rc {res['rc']} end {end:<10} bag {kind:<9} "
               f"{'ok' if ok_end and kind == expect_kind else 'UNEXPECTED'}"
               + (f"  stop {latency:.2f} s" if latency else ""), flush=True)
 
-    for role in ("inner", "outer", "reference"):
+    for role in ("inner", "outer", "reference", "plant"):
         for onset in onsets if want(f"kill-{role}") else ():
             res = launch(work / f"kill-{role}-{onset}", duration, [], _signal_node(role, signal.SIGKILL), onset)
-            record(f"kill-{role}", onset, 3, "ABORTED", "COMPLETE", res, TIMEOUT_S, r"ABORTED")
-    for onset in onsets if want("kill-plant") else ():
-        res = launch(work / f"kill-plant-{onset}", duration, [], _signal_node("plant", signal.SIGKILL), onset)
-        record("kill-plant", onset, 3, "ABORTED", "COMPLETE", res, None, r"ABORTED")
+            record(f"kill-{role}", onset, 3, "ABORTED", "COMPLETE", res, DEATH_TARGET_S,
+                   rf"node {role} died \(killed by SIGKILL\)")
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        for onset in onsets if want(f"signal-{sig.name}") else ():
+            res = launch(work / f"signal-{sig.name}-{onset}", duration, [], _signal_launcher(sig), onset)
+            record(f"signal-{sig.name}", onset, 3, "ABORTED", "COMPLETE", res, DEATH_TARGET_S,
+                   rf"the launcher received {sig.name}")
     for onset in onsets if want("kill-recorder") else ():
         res = launch(work / f"kill-recorder-{onset}", duration, [], _signal_node("recorder", signal.SIGKILL), onset)
         record("kill-recorder", onset, 3, "TRUNCATED", "TRUNCATED", res, None, r"TRUNCATED")
         stopped = re.findall(r"interrupted at step (\d+)", res["out"])
         rows[-1]["reason"] += "; " + _lost_bound(res["bag"]) + (
             f"; the plant was stopped at step {stopped[-1]}" if stopped else "")
-    for role, threshold in (("inner", TIMEOUT_S), ("plant", STALL_S)):
+    for role in ("inner", "plant"):
         for onset in onsets if want(f"stop-{role}") else ():
             res = launch(work / f"stop-{role}-{onset}", duration, [], _signal_node(role, signal.SIGSTOP), onset)
-            record(f"stop-{role}", onset, 3, "ABORTED", "COMPLETE", res, threshold, r"ABORTED")
+            record(f"stop-{role}", onset, 3, "ABORTED", "COMPLETE", res, STOPPED_S + DEATH_TARGET_S,
+                   rf"node {role} is stopped")
     for step in (500, 12000) if want("nan") else ():
         res = launch(work / f"nan-state-{step}", duration, ["--node-param", f"inject_nan_state_at_step={step}"])
         record("nan-state", f"k={step}", 3, "ABORTED", "COMPLETE", res, 0.0, r"non-finite state")
@@ -255,10 +415,13 @@ def run_campaign(quick: bool, only: list[str] | None = None) -> tuple[list[dict]
             res = message_fault(work / f"msg-{topic}-{fault}-{onset}", topic, fault, onset, param, msg_duration)
             record_message(rows, f"message-{fault}", topic, onset, expect, res, msg_duration)
 
-    # offline: a complete recorded bag, cut and mutated
-    if not (want("truncated") or want("mutated")):
+    # offline: a complete recorded bag, cut and mutated; then the hostile inputs (some of them on that bag)
+    if not (want("truncated") or want("mutated") or want("input") or want("out") or want("dos")
+            or want("disk-simulate")):
         return rows, notes
     base = launch(work / "base", 3.0, [])
+    if want("input") or want("out") or want("dos") or want("disk-simulate"):
+        rows += hostile_cases(work, base["bag"])
     from f18_sil.bag import BagError, read_bag, scan
 
     mcap = next(base["bag"].glob("*.mcap"))
@@ -328,6 +491,10 @@ def soak(n: int) -> dict:
             "f18_processes_after": series[-1]["f18_processes"]}
 
 
+def _fmt(v: float | None) -> str:
+    return "-" if v is None else f"{v:.2f}"
+
+
 def table(rows: list[dict]) -> str:
     head = ["fault", "onset", "exit (expected)", "end", "bag", "as expected", "bag as classified", "stop latency s",
             "threshold s", "reason"]
@@ -360,10 +527,15 @@ def main() -> int:
     rows, notes = run_campaign(args.quick, args.only.split(",") if args.only else None)
     s = soak(args.soak) if args.soak else None
     live = [r for r in rows if r["expected_rc"] is not None]
+    deaths = [r["stop_latency_s"] for r in rows if r["fault"].startswith(("kill-", "signal-")) and r["stop_latency_s"]]
     summary = {
         "runs": len(rows), "end_state_as_expected": sum(r["end_ok"] for r in rows) / len(rows),
         "bag_as_classified": sum(r["bag_ok"] for r in rows) / len(rows),
+        "tracebacks": sum(bool(r.get("traceback")) for r in rows),
+        "files_touched_outside_outputs": sum(len(r.get("touched", [])) for r in rows),
         "stop_latency_max_s": max((r["stop_latency_s"] for r in live if r["stop_latency_s"]), default=None),
+        "death_to_stopped_max_s": max(deaths, default=None),
+        "death_to_stopped_median_s": sorted(deaths)[len(deaths) // 2] if deaths else None,
         "wall_s": time.monotonic() - t0}
     print(table(rows))
     print(json.dumps(summary, indent=1))
@@ -376,9 +548,13 @@ def main() -> int:
         text = ["## Latest campaign", "",
                 f"`scripts/fault_campaign.py{' --quick' if args.quick else ''}` on {out['date']} "
                 f"({out['machine']}), {summary['wall_s']:.0f} s.", "",
-                f"- runs: {summary['runs']}; end state as expected: {100 * summary['end_state_as_expected']:.0f}%; "
-                f"bag as classified: {100 * summary['bag_as_classified']:.0f}%; longest stop after an injection: "
-                f"{summary['stop_latency_max_s'] and round(summary['stop_latency_max_s'], 2)} s", ""]
+                f"- cases: {summary['runs']}; end state as expected: {100 * summary['end_state_as_expected']:.0f}%; "
+                f"bag as classified: {100 * summary['bag_as_classified']:.0f}%; tracebacks: {summary['tracebacks']}; "
+                f"files touched outside the tool's own outputs: {summary['files_touched_outside_outputs']}",
+                f"- a node's death or a signal to the launcher -> every node stopped: median "
+                f"{_fmt(summary['death_to_stopped_median_s'])} s, longest {_fmt(summary['death_to_stopped_max_s'])} s "
+                f"(target {DEATH_TARGET_S:g} s); longest stop after any injection: "
+                f"{_fmt(summary['stop_latency_max_s'])} s", ""]
         text += [table(rows), ""]
         if s:
             text += [f"Soak: {s['launches']} consecutive launches, exit codes {s['exit_codes']}; f18 processes left "
@@ -389,7 +565,8 @@ def main() -> int:
         (ROOT / "docs" / "RELIABILITY_campaign.md").write_text("\n".join(text) + "\n")
         assemble_doc()
         print("wrote docs/RELIABILITY.md, docs/RELIABILITY_campaign.md, docs/fault_campaign.json")
-    ok = summary["end_state_as_expected"] == 1.0 and summary["bag_as_classified"] == 1.0
+    ok = (summary["end_state_as_expected"] == 1.0 and summary["bag_as_classified"] == 1.0
+          and summary["tracebacks"] == 0 and summary["files_touched_outside_outputs"] == 0)
     return 0 if ok else 1
 
 

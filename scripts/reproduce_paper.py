@@ -30,13 +30,15 @@ from f18_sil.core import scenario as sc  # noqa: E402
 from f18_sil.core.closed_loop import simulate  # noqa: E402
 from f18_sil.core.metrics import PAPER_RESULTS, deflection_range_deg, metrics_of_run, metrics_table  # noqa: E402
 from f18_sil.core.metrics import accepted as accept_metrics  # noqa: E402
+from f18_sil.core.errors import F18SilError  # noqa: E402
+from f18_sil.core.safe_io import OutputFiles, read_text_capped  # noqa: E402
 
 CASES = ("paper-fc1-turn", "paper-fc1-helix", "paper-fc2-turn", "paper-fc2-helix")
 FACTORS = (0.3, 0.5, 0.7, 0.9, 1.1, 1.3, 1.5, 1.7)
 
 
-def run_one(job: tuple[str, list[str], str, bool]) -> dict:
-    case, overrides, mode, keep_series = job
+def run_one(job: tuple[str, list[str], str, bool, str]) -> dict:
+    case, overrides, mode, keep_series, fig_dir = job
     scen = sc.load(case, overrides, mode)
     t0 = time.perf_counter()
     res = simulate(scen.config, scen.mode)
@@ -47,10 +49,14 @@ def run_one(job: tuple[str, list[str], str, bool]) -> dict:
     if keep_series:
         from f18_sil.plots import plot_run
 
-        tag = f"{case}_{mode}_{setting_tag(overrides)}"
-        out["figures"] = [str(p.relative_to(ROOT)) for p in plot_run(res.as_arrays(), ROOT / "docs" / "figures",
-                                                                     tag, max_points=4000)]
+        out["figures"] = [f"figures/{p.name}" for p in plot_run(res.as_arrays(), fig_dir, figure_tag(job),
+                                                                 max_points=4000)]
     return out
+
+
+def figure_tag(job: tuple) -> str:
+    case, overrides, mode = job[0], job[1], job[2]
+    return f"{case}_{mode}_{setting_tag(overrides)}"
 
 
 def setting_tag(overrides: list[str]) -> str:
@@ -77,38 +83,64 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="20 s runs, for a smoke test of the script")
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--out", default=str(ROOT / "docs"))
+    ap.add_argument("--out", default=str(ROOT / "docs"),
+                    help="folder of RESULTS.md, results.json and figures/ (files of a previous study in it are "
+                         "replaced only with --overwrite; any other file of the same name is refused)")
+    ap.add_argument("--overwrite", action="store_true", help="replace the files of a previous study in --out")
     ap.add_argument("--from-json", action="store_true", help="re-render RESULTS.md from OUT/results.json, no runs")
     args = ap.parse_args()
+    try:
+        return study(args)
+    except F18SilError as exc:
+        print(f"reproduce_paper: {exc}", file=sys.stderr)
+        return 2
+
+
+def study(args: argparse.Namespace) -> int:
+    import shutil
+    import tempfile
+
+    out = OutputFiles(args.out, "--out", overwrite=args.overwrite, kind="reproduce_paper")
     if args.from_json:
-        data = json.loads((Path(args.out) / "results.json").read_text())
-        write_markdown(data["runs"], Path(args.out) / "RESULTS.md", data["elapsed_s"], data["quick"])
+        data = json.loads(read_text_capped(Path(args.out) / "results.json", "results.json", 1 << 26))
+        out.check(["RESULTS.md"])
+        with tempfile.TemporaryDirectory() as tmp:
+            write_markdown(data["runs"], Path(tmp) / "RESULTS.md", data["elapsed_s"], data["quick"])
+            out.write_bytes("RESULTS.md", (Path(tmp) / "RESULTS.md").read_bytes())
         return 0
     base = ["duration_s=20"] if args.quick else []
     filt = ["inner.omega_v_dot_source=filter"]
+    fig_tmp = tempfile.mkdtemp(prefix="f18-study-figures-")  # ours: the figures go to --out at the end
     jobs = []
     for hz in CONVERGENCE_HZ:  # the slowest first, so that the pool stays busy; 2 kHz is the regular run below
         if hz != 2000:
-            jobs.append((CASES[0], base + [f"rates.continuous_hz={hz}"], "continuous", False))
+            jobs.append((CASES[0], base + [f"rates.continuous_hz={hz}"], "continuous", False, fig_tmp))
     for case in CASES:
         for _, ov in SETTINGS:
             for mode in ("continuous", "multirate"):
                 # the project setting's continuous run names its rate, so that the step-size table finds it
                 ov2 = ov if (ov or mode == "multirate") else ["rates.continuous_hz=2000"]
-                jobs.append((case, base + ov2, mode, True))
+                jobs.append((case, base + ov2, mode, True, fig_tmp))
         for f in FACTORS:
-            jobs.append((case, base + [f"uncertainty.factor={f}"], "multirate", False))
-            jobs.append((case, base + [f"uncertainty.factor={f}"] + filt, "multirate", False))
-    t0 = time.time()
-    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        results = list(pool.map(run_one, jobs))
-    elapsed = time.time() - t0
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps({"runs": results, "elapsed_s": elapsed, "quick": args.quick},
-                                                 indent=1))
-    write_markdown(results, out / "RESULTS.md", elapsed, args.quick)
-    print(f"{len(results)} runs in {elapsed:.0f} s; wrote {out / 'RESULTS.md'}")
+            jobs.append((case, base + [f"uncertainty.factor={f}"], "multirate", False, fig_tmp))
+            jobs.append((case, base + [f"uncertainty.factor={f}"] + filt, "multirate", False, fig_tmp))
+    figures = [f"figures/{figure_tag(j)}_{page}.png" for j in jobs if j[3] for page in ("states", "controls")]
+    try:
+        out.check(["results.json", "RESULTS.md"] + figures)  # before any run: refused, nothing written
+        t0 = time.time()
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            results = list(pool.map(run_one, jobs))
+        elapsed = time.time() - t0
+        for name in figures:
+            out.write_bytes(name, (Path(fig_tmp) / Path(name).name).read_bytes())
+        out.write_text("results.json", json.dumps({"runs": results, "elapsed_s": elapsed, "quick": args.quick},
+                                                  indent=1))
+        md = Path(fig_tmp) / "RESULTS.md"
+        write_markdown(results, md, elapsed, args.quick)
+        out.write_bytes("RESULTS.md", md.read_bytes())
+    finally:
+        shutil.rmtree(fig_tmp, ignore_errors=True)  # our own temporary folder (mkdtemp above)
+    print(f"{len(results)} runs in {elapsed:.0f} s; wrote {out.folder / 'RESULTS.md'}")
     return 0
 
 

@@ -46,8 +46,12 @@ def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, 
 
     from f18_sil.ros.interfaces import LOCKSTEP_QOS, STATUS_QOS, BlockingPublisher
 
-    if rate < 0:
-        raise BagError(f"--rate = {rate} is out of range; allowed: >= 0 (0: as fast as possible)")
+    import math
+
+    if not (math.isfinite(rate) and 0.0 <= rate <= 1e6):
+        raise BagError(f"--rate = {rate} is out of range; allowed: [0, 1e6] (0: as fast as possible)")
+    if not (math.isfinite(wait_subscribers_s) and 0.0 <= wait_subscribers_s <= 3600.0):
+        raise BagError(f"--wait-subscribers = {wait_subscribers_s} is out of range; allowed: [0, 3600] s")
     messages = list(iter_raw(bag, topics))
     if not messages:
         raise BagError(f"{bag}: nothing to replay (topics {topics or 'all'})")

@@ -1,0 +1,116 @@
+"""The launcher under signals and deaths (real launches, one process per node): SIGINT or SIGTERM to the launcher
+and the death of a node each end the run ABORTED (exit 3) with every node stopped, the bag closed and classified,
+status.json and metrics.json for the recorded prefix, the reason naming what happened; a full disk is exit 3 with
+one message and nothing half-written. The times these take are measured by scripts/fault_campaign.py."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import resource
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from f18_sil.bag import read_bag, scan
+
+
+def _children(pid: int) -> list[int]:
+    kids: dict[int, list[int]] = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                ppid = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue
+            kids.setdefault(ppid, []).append(int(d.name))
+    out, todo = [], [pid]
+    while todo:
+        for c in kids.get(todo.pop(), []):
+            out.append(c)
+            todo.append(c)
+    return out
+
+
+def _node_pid(launcher: int, role: str) -> int:
+    for pid in _children(launcher):
+        try:
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except OSError:
+            continue
+        if re.search(rf"f18-{role}\b", cmd):
+            return pid
+    raise AssertionError(f"no {role} process under the launcher")
+
+
+def _launch_and(tmp_path: Path, act) -> tuple[subprocess.CompletedProcess, Path, list[int]]:  # type: ignore[no-untyped-def]
+    """Launch a 40 s run, wait until the plant steps (the bag grows), call ``act(launcher_pid)``, wait for the end."""
+    bags = tmp_path / "bags"
+    p = subprocess.Popen([sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--set", "duration_s=40",
+                          "--no-plots", "--bag-dir", str(bags)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                         text=True)
+    t_end = time.monotonic() + 120
+    while time.monotonic() < t_end and p.poll() is None:
+        if any(f.stat().st_size > 200_000 for f in bags.glob("*/*.mcap")):
+            break
+        time.sleep(0.02)
+    assert p.poll() is None, "the run ended before the fault"
+    kids = _children(p.pid)
+    act(p.pid)
+    out, _ = p.communicate(timeout=120)
+    return subprocess.CompletedProcess(p.args, p.returncode, out, ""), next(bags.iterdir()), kids
+
+
+def _alive(pids: list[int]) -> list[int]:
+    alive = []
+    for pid in pids:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if state != "Z":
+            alive.append(pid)
+    return alive
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_to_the_launcher_ends_the_run_aborted_with_its_outputs(tmp_path, sig):
+    r, run, kids = _launch_and(tmp_path, lambda pid: os.kill(pid, sig))
+    assert r.returncode == 3, r.stdout
+    assert not _alive(kids), "nodes left running"
+    st = json.loads((run / "status.json").read_text())
+    assert st["end_state"] == "ABORTED" and signal.Signals(sig).name in st["reason"]
+    assert (run / "metrics.json").is_file() and "Traceback" not in r.stdout
+    assert scan(run).kind == "COMPLETE"  # closed, with the ABORTED end record
+    c = read_bag(run)
+    assert c.end_state == "ABORTED" and signal.Signals(sig).name in c.reason
+    assert not (run / ".launch").exists()  # the launch's own scratch files are gone
+
+
+@pytest.mark.parametrize("role", ["inner", "plant"])
+def test_a_dead_node_ends_the_run_at_once_naming_it(tmp_path, role):
+    r, run, kids = _launch_and(tmp_path, lambda pid: os.kill(_node_pid(pid, role), signal.SIGKILL))
+    assert r.returncode == 3, r.stdout
+    assert not _alive(kids)
+    st = json.loads((run / "status.json").read_text())
+    assert f"node {role} died (killed by SIGKILL)" in st["reason"], st
+    assert st["launcher_fault"] == f"node {role} died (killed by SIGKILL)"
+    assert scan(run).kind == "COMPLETE" and read_bag(run).end_state == "ABORTED"
+
+
+def test_simulate_on_a_full_disk_exits_3_and_writes_nothing(tmp_path):
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))  # smaller than timeseries.npz
+
+    out = tmp_path / "o"
+    r = subprocess.run([sys.executable, "-m", "f18_sil.cli", "simulate", "paper-fc1-turn", "--set", "duration_s=5",
+                        "--no-plots", "--out", str(out)], capture_output=True, text=True, timeout=300,
+                       preexec_fn=limit)
+    assert r.returncode == 3, r.stderr
+    assert "could not be written" in r.stderr and "Traceback" not in r.stderr
+    assert list(tmp_path.iterdir()) == []  # neither the result nor its temporary sibling
