@@ -139,15 +139,16 @@ def message_fault(bag_root: Path, topic: str, fault: str, onset: int, param, dur
     return out
 
 
-def _snapshot(root: Path) -> dict[str, bytes | None]:
-    out: dict[str, bytes | None] = {}
+def _snapshot(root: Path) -> dict[str, object]:
+    """Every entry below ``root``: its type, size, mtime and inode, and the content of small files."""
+    out: dict[str, object] = {}
     for dirpath, dnames, fnames in os.walk(root, followlinks=False):
-        for d in dnames:
-            out[os.path.relpath(os.path.join(dirpath, d), root)] = None
-        for f in fnames:
-            q = os.path.join(dirpath, f)
-            out[os.path.relpath(q, root)] = (os.readlink(q).encode() if os.path.islink(q) else
-                                             Path(q).read_bytes() if os.path.isfile(q) else b"<special>")
+        for n in dnames + fnames:
+            q = os.path.join(dirpath, n)
+            st = os.lstat(q)
+            small = os.path.isfile(q) and not os.path.islink(q) and st.st_size < 1 << 20
+            out[os.path.relpath(q, root)] = (st.st_mode, st.st_size, st.st_mtime_ns, st.st_ino,
+                                             Path(q).read_bytes() if small else None)
     return out
 
 

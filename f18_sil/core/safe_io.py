@@ -294,8 +294,9 @@ def write_marker(folder: Path, kind: str, files: list[str]) -> None:
 
 
 class OutputFiles:
-    """Files this tool writes into a shared folder (docs/): a file may be written when it is new, or when the
-    folder's marker lists it as written by this tool and ``overwrite`` is given. ``check(names)`` refuses before a
+    """Files this tool writes into a shared folder (docs/), a folder new, empty or marked as holding results of this
+    tool: a file may be written when it is new, or when the folder's marker lists it as written by this tool and
+    ``overwrite`` is given. ``check(names)`` refuses before a
     run; ``write_text``/``write_bytes`` write each file atomically (a sibling, then a rename) and list it."""
 
     def __init__(self, folder: str, field: str, overwrite: bool = False, kind: str = "study") -> None:
@@ -309,9 +310,13 @@ class OutputFiles:
         return set(m["files"]) if m else set()
 
     def check(self, names: list[str]) -> None:
-        if self.folder.exists() and not self.folder.is_dir():
+        if os.path.lexists(self.folder) and (os.path.islink(self.folder) or not self.folder.is_dir()):
             raise OutputError(f"{self.field} = {str(self.folder)!r} exists and is not a folder")
         listed = self._listed()
+        if self.folder.is_dir() and not listed and os.listdir(self.folder):
+            raise OutputError(f"{self.field} = {str(self.folder)!r} exists, is not empty and holds no result of "
+                              "f18-sil; allowed: a new folder, an empty one, or one of a previous study. Nothing "
+                              "was written")
         for n in names:
             p = self.folder / n
             if os.path.lexists(p):

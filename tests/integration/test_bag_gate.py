@@ -229,6 +229,20 @@ def test_crafted_content_with_valid_crcs_is_refused(bag, tmp_path):
         _rewrite(s, p, **kw)
         with pytest.raises(BagError, match=why):
             read_bag(p)
+    # replay refuses a crafted topic or type before it creates any publisher
+    for name, kw in (("topic", {"topic_changes": {"/f18/surface_cmd": "/f18/bad topic!"}}), ("type", {})):
+        p = tmp_path / f"replay-{name}.mcap"
+        if name == "type":
+            s2 = scan(bag["path"])
+            for sc_ in s2.schemas.values():
+                if sc_.name == "sensor_msgs/msg/JointState":
+                    sc_.name = "os/msg/System"
+            _rewrite(s2, p)
+        else:
+            _rewrite(s, p, **kw)
+        r = subprocess.run([sys.executable, "-m", "f18_sil.cli", "replay", str(p), "--rate", "0"],
+                           capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2 and "CORRUPT" in r.stderr and "Traceback" not in r.stderr, r.stderr
 
 
 def test_a_renamed_channel_in_the_summary_is_corrupt(bag, tmp_path):

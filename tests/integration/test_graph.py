@@ -215,6 +215,30 @@ def test_node_refuses_a_bad_ros_parameter_override():
     assert "inner.mu1" in r.stderr
 
 
+def test_ros_parameters_are_read_only_after_start_up():
+    """A node reads its parameters once: `ros2 param set` (set_parameters) is refused, not accepted and ignored."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from f18_sil.ros.nodes import NODE_CLASSES
+
+    with domain_lease() as domain:
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=domain)
+        try:
+            for role in ("plant", "inner"):
+                node = NODE_CLASSES[role](context=ctx)
+                names = ["outer.accel_source" if role == "plant" else "inner.L_p", "engine"]
+                names += ["lockstep_timeout_s"] if role == "plant" else ["inject_nan_command_at_step"]
+                for name in names:
+                    value = node.get_parameter(name).value
+                    res = node.set_parameters([Parameter(name, value=value)])[0]
+                    assert not res.successful and "read-only" in res.reason, (name, res.reason)
+                node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=ctx)
+
+
 def test_real_time_run_completes_and_reports_loop_timing(tmp_path):
     """Real time (composed, x1): the run completes with held commands and the bag carries the loop statistics. How
     well 500 Hz holds is a benchmark figure (scripts/bench.py), not asserted here."""

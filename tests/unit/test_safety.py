@@ -269,3 +269,26 @@ def test_launch_arguments_are_checked_without_a_traceback(tmp_path, capsys, name
 def test_output_error_names_the_field():
     with pytest.raises(OutputError, match="--out is empty"):
         OutputDir("", "--out")
+
+
+def test_output_files_in_a_shared_folder_follow_the_same_rule(tmp_path):
+    from f18_sil.core.safe_io import OutputFiles
+
+    user = tmp_path / "user"
+    user.mkdir()
+    (user / "RESULTS.md").write_text("a user's own notes")
+    with pytest.raises(OutputError, match="holds no result of f18-sil"):
+        OutputFiles(str(user), "--out").check(["new.md"])
+    study = tmp_path / "study"
+    out = OutputFiles(str(study), "--out")
+    out.write_text("RESULTS.md", "first")
+    out.write_text("figures/a.png", "png")
+    with pytest.raises(OutputError, match="--overwrite"):
+        OutputFiles(str(study), "--out").check(["RESULTS.md"])
+    (study / "mine.md").write_text("the user's")
+    with pytest.raises(OutputError, match="not written by f18-sil"):
+        OutputFiles(str(study), "--out", overwrite=True).check(["mine.md"])
+    again = OutputFiles(str(study), "--out", overwrite=True)
+    again.write_text("RESULTS.md", "second")
+    assert (study / "RESULTS.md").read_text() == "second" and (study / "mine.md").read_text() == "the user's"
+    assert (user / "RESULTS.md").read_text() == "a user's own notes"
