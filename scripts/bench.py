@@ -432,7 +432,9 @@ def table(rows: list[dict]) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short runs (10 s core, 5 s graph)")
-    ap.add_argument("--out", default=str(ROOT / "docs" / "bench.json"))
+    ap.add_argument("--out", default=str(ROOT / "docs" / "bench.json"),
+                    help="the JSON file to write: a new one, or one this script wrote before (with --overwrite)")
+    ap.add_argument("--overwrite", action="store_true", help="replace --out if this script wrote it before")
     ap.add_argument("--batch", type=int, default=None, metavar="N",
                     help="runs in the batch campaign row (default 1000; --quick: 40)")
     ap.add_argument("--max-steal", type=float, default=None, metavar="PCT",
@@ -445,6 +447,14 @@ def main() -> int:
         ap.error(f"--max-steal = {args.max_steal:g} is out of range; allowed: [0, 100] (percent)")
     if not 0.0 <= args.max_wait <= 86400.0:
         ap.error(f"--max-wait = {args.max_wait:g} is out of range; allowed: [0, 86400] (seconds)")
+    from f18_sil.core.errors import F18SilError
+    from f18_sil.core.safe_io import OutputFiles
+
+    try:  # before any row runs: an --out the script may not write is refused at once
+        out_file, out_name = OutputFiles.for_file(args.out, "--out", args.overwrite, "bench")
+        out_file.check([out_name])
+    except F18SilError as exc:
+        ap.error(str(exc))
     args.batch = args.batch or (40 if args.quick else 1000)
     core_s, graph_s, n_rt = (10.0, 5.0, 500) if args.quick else (80.0, 80.0, 3000)
     from f18_sil.ros.launch import domain_lease
@@ -466,8 +476,7 @@ def main() -> int:
     out = {"machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
            "date": time.strftime("%Y-%m-%d %H:%M"), "quick": args.quick,
            "host_steal_pct": steal_pct(j0, cpu_jiffies()), "rows": rows}
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(out, indent=1))
+    out_file.write_text(out_name, json.dumps(out, indent=1))
     print(table(rows))
     print(f"wrote {args.out}")
     return 0

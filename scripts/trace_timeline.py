@@ -112,10 +112,21 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenario", nargs="?", default="paper-fc1-turn")
     ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
-    ap.add_argument("--out", default=None, help="write the timelines as JSON")
+    ap.add_argument("--out", default=None, help="write the timelines as JSON (a new file, or one this script wrote "
+                                                "before with --overwrite)")
+    ap.add_argument("--overwrite", action="store_true", help="replace --out if this script wrote it before")
     args = ap.parse_args(argv)
     if not 0.0 < args.duration <= 600.0:
         ap.error(f"--duration = {args.duration:g} is out of range; allowed: (0, 600] (simulated seconds)")
+    if args.out:
+        from f18_sil.core.errors import F18SilError
+        from f18_sil.core.safe_io import OutputFiles
+
+        try:  # refused before the launch, not after it
+            out_file, out_name = OutputFiles.for_file(args.out, "--out", args.overwrite, "trace_timeline")
+            out_file.check([out_name])
+        except F18SilError as exc:
+            ap.error(str(exc))
     if "--composed" in extra:
         ap.error("--composed: one process, one thread: there is no concurrency to trace; use the default layout "
                  "or --group")
@@ -187,7 +198,7 @@ def main() -> int:
         for tag, v in result[key].items():
             print(f"  {tag:<{w}}  {v['start_ms']:5.3f}  {v['end_ms']:5.3f}  {100.0 * v['n'] / max(n, 1):5.1f}")
     if args.out:
-        Path(args.out).write_text(json.dumps(result, indent=1))
+        out_file.write_text(out_name, json.dumps(result, indent=1))
         print(f"wrote {args.out}")
     return 0 if r.returncode == 0 else r.returncode
 

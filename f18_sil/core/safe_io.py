@@ -299,11 +299,22 @@ class OutputFiles:
     ``overwrite`` is given. ``check(names)`` refuses before a
     run; ``write_text``/``write_bytes`` write each file atomically (a sibling, then a rename) and list it."""
 
-    def __init__(self, folder: str, field: str, overwrite: bool = False, kind: str = "study") -> None:
+    def __init__(self, folder: str, field: str, overwrite: bool = False, kind: str = "study",
+                 folder_must_be_ours: bool = True) -> None:
         self.folder = check_path_text(folder, field)
         self.field = field
         self.overwrite = overwrite
         self.kind = kind
+        self.folder_must_be_ours = folder_must_be_ours
+
+    @classmethod
+    def for_file(cls, path: str, field: str, overwrite: bool = False, kind: str = "file") -> tuple[OutputFiles, str]:
+        """One output file (``--out FILE``): a new file in any folder, or a file this tool wrote before (listed in
+        the folder's marker) with ``overwrite``. Returns (the writer, the file's name)."""
+        p = check_path_text(path, field)
+        if not p.name or p.name in (".", ".."):
+            raise OutputError(f"{field} = {path!r} names no file")
+        return cls(str(p.parent), field, overwrite, kind, folder_must_be_ours=False), p.name
 
     def _listed(self) -> set[str]:
         m = _read_marker(self.folder)
@@ -313,7 +324,7 @@ class OutputFiles:
         if os.path.lexists(self.folder) and (os.path.islink(self.folder) or not self.folder.is_dir()):
             raise OutputError(f"{self.field} = {str(self.folder)!r} exists and is not a folder")
         listed = self._listed()
-        if self.folder.is_dir() and not listed and os.listdir(self.folder):
+        if self.folder_must_be_ours and self.folder.is_dir() and not listed and os.listdir(self.folder):
             raise OutputError(f"{self.field} = {str(self.folder)!r} exists, is not empty and holds no result of "
                               "f18-sil; allowed: a new folder, an empty one, or one of a previous study. Nothing "
                               "was written")
