@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import math
 import os
 import re
 import stat
@@ -164,9 +165,10 @@ def _check_summary(r: Any) -> None:
         raise BagError("the summary's channels differ from the data section's")
     st = r.statistics
     if st is not None:
-        counts: dict[int, int] = {}
-        for m in r.messages:
-            counts[m.channel_id] = counts.get(m.channel_id, 0) + 1
+        from collections import Counter
+        from operator import attrgetter
+
+        counts = dict(Counter(map(attrgetter("channel_id"), r.messages)))
         if st.message_count != len(r.messages) or {k: v for k, v in st.channel_message_counts.items() if v} \
                 != counts:
             raise BagError(f"the summary counts {st.message_count} messages, the data section holds "
@@ -390,7 +392,7 @@ def _contents(s: Scan, namespace: str) -> BagContents:
             elif t == f"{namespace}/surface_cmd":
                 ns = decoded.header.stamp.sec * 1_000_000_000 + decoded.header.stamp.nanosec
                 pos = [float(v) for v in decoded.position]
-                if len(pos) != 3 or not all(np.isfinite(pos)):
+                if len(pos) != 3 or not (math.isfinite(pos[0]) and math.isfinite(pos[1]) and math.isfinite(pos[2])):
                     raise BagError(f"{path}: CORRUPT: a surface_cmd of {len(pos)} values (3 finite expected)")
                 surfaces.append((ns, pos))
             elif t == f"{namespace}/run_status":

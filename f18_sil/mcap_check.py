@@ -37,6 +37,7 @@ FILE_SIZE_LIMIT = 4 * 2**30
 COMPRESSIONS = ("", "zstd", "lz4")
 
 _HEAD = struct.Struct("<BQ")
+_MESSAGE = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time; the data fills the rest
 _DATA_OPS = {Opcode.HEADER, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.CHUNK, Opcode.MESSAGE_INDEX, Opcode.METADATA,
              Opcode.ATTACHMENT, Opcode.DATA_END}
 _SUMMARY_OPS = {Opcode.SCHEMA, Opcode.CHANNEL, Opcode.STATISTICS, Opcode.CHUNK_INDEX, Opcode.ATTACHMENT_INDEX,
@@ -138,7 +139,14 @@ def _chunk_records(out: McapScan, chunk: Any, offset: int) -> None:
             raise Stop("corrupt", f"{where}: opcode {op:#04x} inside a chunk (allowed: schema, channel, message)")
         if length > n - pos - 9:
             raise Stop("corrupt", f"{where}: a record of {length} bytes that does not fit the chunk")
-        rec = _parse(op, data[pos + 9:pos + 9 + length], f"{where}, record at {pos}")
+        if op == Opcode.MESSAGE:  # the bulk of a bag: its fixed fields read directly, not through a stream
+            if length < _MESSAGE.size:
+                raise Stop("corrupt", f"{where}, record at {pos}: a message of {length} bytes")
+            cid, seq, log_time, pub_time = _MESSAGE.unpack_from(data, pos + 9)
+            rec = R.Message(channel_id=cid, sequence=seq, log_time=log_time, publish_time=pub_time,
+                            data=data[pos + 9 + _MESSAGE.size:pos + 9 + length])
+        else:
+            rec = _parse(op, data[pos + 9:pos + 9 + length], f"{where}, record at {pos}")
         pos += 9 + length
         got.append(rec)
     # apply only once the whole chunk is valid: a damaged chunk contributes nothing

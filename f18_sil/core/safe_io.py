@@ -15,7 +15,6 @@ anything else (a non-empty folder of someone else, a file, a symlink) is refused
 
 from __future__ import annotations
 
-import ctypes
 import errno
 import json
 import os
@@ -148,6 +147,8 @@ _RENAME_EXCHANGE = 2
 
 def _exchange(a: Path, b: Path) -> bool:
     """Atomically swap two paths (Linux renameat2); False where the OS does not offer it."""
+    import ctypes
+
     try:
         libc = ctypes.CDLL(None, use_errno=True)
         fn = libc.renameat2
