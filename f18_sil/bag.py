@@ -19,7 +19,6 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
-import math
 import os
 import re
 import stat
@@ -392,8 +391,8 @@ def _contents(s: Scan, namespace: str) -> BagContents:
             elif t == f"{namespace}/surface_cmd":
                 ns = decoded.header.stamp.sec * 1_000_000_000 + decoded.header.stamp.nanosec
                 pos = [float(v) for v in decoded.position]
-                if len(pos) != 3 or not (math.isfinite(pos[0]) and math.isfinite(pos[1]) and math.isfinite(pos[2])):
-                    raise BagError(f"{path}: CORRUPT: a surface_cmd of {len(pos)} values (3 finite expected)")
+                if len(pos) != 3:  # a non-finite command is recorded evidence of a fault (the plant ended on it)
+                    raise BagError(f"{path}: CORRUPT: a surface_cmd of {len(pos)} values (3 expected)")
                 surfaces.append((ns, pos))
             elif t == f"{namespace}/run_status":
                 st = json.loads(decoded.data)

@@ -321,7 +321,15 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _terminate(signum: int, _frame: Any) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def main(argv: list[str] | None = None) -> int:
+    import signal
+
+    if argv is None:  # the command's own process: SIGTERM unwinds as SIGINT does (temporary folders removed)
+        signal.signal(signal.SIGTERM, _terminate)
     ap = build_parser()
     try:
         args = ap.parse_args(argv)
@@ -330,8 +338,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except KeyboardInterrupt:
-        print("f18-sil: interrupted", file=sys.stderr)
-        return 130
+        print("f18-sil: ABORTED: interrupted (SIGINT/SIGTERM); no result was written", file=sys.stderr)
+        return EXIT_ABORTED
     except BrokenPipeError:
         # the reader of our output went away (`f18-sil metrics BAG --json | head`): the output was cut, by the
         # reader's choice; stdout is pointed at /dev/null so that the interpreter's final flush stays quiet

@@ -171,22 +171,6 @@ def _die_with_parent() -> None:
     ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
-def stop(proc: subprocess.Popen, budget_s: float = 5.0) -> int:
-    """SIGINT, then SIGTERM, then SIGKILL to the process group, each with a share of the budget. Each signal is
-    followed by SIGCONT, so that a stopped (SIGSTOP) node handles it instead of holding it pending."""
-    for sig, share in ((signal.SIGINT, 0.6), (signal.SIGTERM, 0.3), (signal.SIGKILL, 0.1)):
-        if proc.poll() is not None:
-            break
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, sig)
-            os.killpg(proc.pid, signal.SIGCONT)
-        try:
-            proc.wait(timeout=max(0.2, budget_s * share))
-        except subprocess.TimeoutExpired:
-            continue
-    return proc.wait()
-
-
 def _fifo(priority: int) -> None:
     os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
 
@@ -380,7 +364,7 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
     finally:
         for p in procs.values():
             if p.poll() is None:
-                stop(p, 1.0)
+                stop_all([p], 1.0)
         for f in logs.values():
             f.close()
 
@@ -467,7 +451,7 @@ def _run_composed_process(setup: RunSetup, domain: int, args: Any, rt_priority: 
                 stop_all([proc], 3.0)
         finally:
             if proc.poll() is None:
-                stop(proc, 1.0)
+                stop_all([proc], 1.0)
     return Ending(2 if refused else proc.returncode, {"composed": proc.returncode}, fault, t_fault,
                   time.monotonic(), refused)
 

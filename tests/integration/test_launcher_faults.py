@@ -114,3 +114,15 @@ def test_simulate_on_a_full_disk_exits_3_and_writes_nothing(tmp_path):
     assert r.returncode == 3, r.stderr
     assert "could not be written" in r.stderr and "Traceback" not in r.stderr
     assert list(tmp_path.iterdir()) == []  # neither the result nor its temporary sibling
+
+
+def test_a_signal_to_simulate_aborts_it_and_leaves_nothing(tmp_path):
+    out = tmp_path / "o"
+    p = subprocess.Popen([sys.executable, "-m", "f18_sil.cli", "simulate", "paper-fc1-turn", "--engine", "reference",
+                          "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)  # imports and the first simulated seconds of the readable engine (80 s take far longer)
+    assert p.poll() is None, "the run ended before the signal"
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 3 and "ABORTED" in err and "Traceback" not in err, err
+    assert list(tmp_path.iterdir()) == []  # no result and no temporary sibling
