@@ -477,8 +477,11 @@ def soak(n: int) -> dict:
     def snapshot() -> dict:
         shm = len(list(Path("/dev/shm").iterdir())) if Path("/dev/shm").exists() else 0
         procs = sum(1 for _, c in _children(1) if "f18-" in c and "fault_campaign" not in c)
+        tmp_dirs = sum(1 for p in Path(tempfile.gettempdir()).glob("f18-*") if p.is_dir() and not p.name.startswith(
+            ("f18-faults-", "f18-soak-")))
         return {"rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-                "open_files": len(os.listdir("/proc/self/fd")), "dev_shm": shm, "f18_processes": procs}
+                "open_files": len(os.listdir("/proc/self/fd")), "dev_shm": shm, "f18_processes": procs,
+                "tmp_f18_dirs": tmp_dirs}
 
     before = snapshot()
     series = []
@@ -489,7 +492,8 @@ def soak(n: int) -> dict:
         series.append(snapshot())
     return {"launches": n, "exit_codes": sorted(set(rcs)), "before": before, "after": series[-1],
             "dev_shm_series": [s["dev_shm"] for s in series], "open_files_series": [s["open_files"] for s in series],
-            "f18_processes_after": series[-1]["f18_processes"]}
+            "f18_processes_after": series[-1]["f18_processes"],
+            "tmp_f18_dirs_left": series[-1]["tmp_f18_dirs"] - before["tmp_f18_dirs"]}
 
 
 def _fmt(v: float | None) -> str:
@@ -559,7 +563,8 @@ def main() -> int:
         text += [table(rows), ""]
         if s:
             text += [f"Soak: {s['launches']} consecutive launches, exit codes {s['exit_codes']}; f18 processes left "
-                     f"after: {s['f18_processes_after']}; /dev/shm entries before/after: {s['before']['dev_shm']}/"
+                     f"after: {s['f18_processes_after']}; folders left in the temporary directory: "
+                     f"{s['tmp_f18_dirs_left']}; /dev/shm entries before/after: {s['before']['dev_shm']}/"
                      f"{s['after']['dev_shm']} (series {s['dev_shm_series']}); open files of the campaign process "
                      f"{s['before']['open_files']}/{s['after']['open_files']}; its peak RSS "
                      f"{s['before']['rss_mb']:.0f}/{s['after']['rss_mb']:.0f} MB.", ""]
