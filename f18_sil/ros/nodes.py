@@ -468,9 +468,13 @@ class PlantNode(F18Node):
         self.pub_status.publish(s)
 
     def _finish(self, state: str, reason: str) -> None:
-        self._publish_clock_odom()
         self.end_state, self.end_reason = state, reason
+        # the end state first, on the status topic (KEEP_LAST: it never blocks); the deferred /clock and odom of the
+        # last outer step only for a completed run: on the lockstep topics a reader that died holds the writer's
+        # history, and publishing there would delay the end state of an aborted run
         self._status(state, reason)
+        if state == "COMPLETED":
+            self._publish_clock_odom()
         (self.get_logger().info if state == "COMPLETED" else self.get_logger().error)(f"{state}: {reason}")
 
 

@@ -72,7 +72,7 @@ def _interrupt(signum: int, _frame: Any) -> None:
 ABORT_FILE_ENV = "F18_ABORT_FILE"
 #: after an abort, how long the plant waits for its readers to acknowledge its last messages: a reader that died
 #: never does, and the recorder on this host does so within milliseconds
-ABORT_ACK_S = 0.3
+ABORT_ACK_S = 0.1
 
 
 def abort_reason(default: str) -> str:
