@@ -346,18 +346,19 @@ def run_campaign(quick: bool, only: list[str] | None = None) -> tuple[list[dict]
     def record(fault: str, onset, expect_rc: int, expect_end: str, expect_kind: str, res: dict, threshold,
                reason_re: str) -> None:
         kind, end = _classify(res["bag"])
-        latency = None
-        if res.get("t_fault"):  # the fault -> every node stopped (the launcher's stamp in status.json)
+        latency = closed = None
+        if res.get("t_fault"):  # the fault -> the plant and controllers stopped, and the bag closed (status.json)
             st = _status(res["bag"])
-            latency = (st["stopped_monotonic_s"] - res["t_fault"]) if st.get("stopped_monotonic_s") else \
-                (res["t_end"] - res["t_fault"])
+            latency = (st["nodes_stopped_monotonic_s"] - res["t_fault"]) if st.get("nodes_stopped_monotonic_s") \
+                else (res["t_end"] - res["t_fault"])
+            closed = (st["stopped_monotonic_s"] - res["t_fault"]) if st.get("stopped_monotonic_s") else None
         reason = re.findall(r": (COMPLETED|ABORTED|TRUNCATED) \((.*?)\); ", res["out"])
         text = reason[-1][1] if reason else res["out"].strip().splitlines()[-1:] and res["out"].strip()[-300:]
         ok_end = res["rc"] == expect_rc and (expect_end in (end, "*")) and re.search(reason_re, res["out"]) is not None
         rows.append({"fault": fault, "onset_s": onset, "rc": res["rc"], "expected_rc": expect_rc, "end": end,
                      "bag": kind, "end_ok": bool(ok_end), "bag_ok": kind == expect_kind,
                      "stop_latency_s": latency, "threshold_s": threshold, "reason": str(text)[:160],
-                     "traceback": "Traceback" in res["out"],
+                     "traceback": "Traceback" in res["out"], "bag_closed_s": closed,
                      "exit_s": res["t_end"] - (res["t_fault"] or res["t_end"])})
         print(f"  {fault:<16} onset {onset!s:<4} rc {res['rc']} end {end:<10} bag {kind:<9} "
               f"{'ok' if ok_end and kind == expect_kind else 'UNEXPECTED'}"
@@ -532,7 +533,9 @@ def main() -> int:
     rows, notes = run_campaign(args.quick, args.only.split(",") if args.only else None)
     s = soak(args.soak) if args.soak else None
     live = [r for r in rows if r["expected_rc"] is not None]
-    deaths = [r["stop_latency_s"] for r in rows if r["fault"].startswith(("kill-", "signal-")) and r["stop_latency_s"]]
+    dead = [r for r in rows if r["fault"].startswith(("kill-", "signal-")) and r["stop_latency_s"]]
+    deaths = [r["stop_latency_s"] for r in dead]
+    closed = [r["bag_closed_s"] for r in dead if r.get("bag_closed_s")]
     summary = {
         "runs": len(rows), "end_state_as_expected": sum(r["end_ok"] for r in rows) / len(rows),
         "bag_as_classified": sum(r["bag_ok"] for r in rows) / len(rows),
@@ -541,6 +544,7 @@ def main() -> int:
         "stop_latency_max_s": max((r["stop_latency_s"] for r in live if r["stop_latency_s"]), default=None),
         "death_to_stopped_max_s": max(deaths, default=None),
         "death_to_stopped_median_s": sorted(deaths)[len(deaths) // 2] if deaths else None,
+        "death_to_bag_closed_max_s": max(closed, default=None),
         "wall_s": time.monotonic() - t0}
     print(table(rows))
     print(json.dumps(summary, indent=1))
@@ -556,9 +560,11 @@ def main() -> int:
                 f"- cases: {summary['runs']}; end state as expected: {100 * summary['end_state_as_expected']:.0f}%; "
                 f"bag as classified: {100 * summary['bag_as_classified']:.0f}%; tracebacks: {summary['tracebacks']}; "
                 f"files touched outside the tool's own outputs: {summary['files_touched_outside_outputs']}",
-                f"- a node's death or a signal to the launcher -> every node stopped: median "
-                f"{_fmt(summary['death_to_stopped_median_s'])} s, longest {_fmt(summary['death_to_stopped_max_s'])} s "
-                f"(target {DEATH_TARGET_S:g} s); longest stop after any injection: "
+                f"- a node's death or a signal to the launcher -> the plant and the controllers stopped (the stop "
+                f"latency in the table): median {_fmt(summary['death_to_stopped_median_s'])} s, longest "
+                f"{_fmt(summary['death_to_stopped_max_s'])} s (target {DEATH_TARGET_S:g} s); the bag closed as well: "
+                f"longest {_fmt(summary['death_to_bag_closed_max_s'])} s (the recorder first takes what DDS had "
+                f"delivered, at most 1 s); longest stop after any injection: "
                 f"{_fmt(summary['stop_latency_max_s'])} s", ""]
         text += [table(rows), ""]
         if s:

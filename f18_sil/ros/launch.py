@@ -235,15 +235,16 @@ class Interrupts:
 @dataclass
 class Ending:
     """How a launch ended, as the launcher saw it: the plant's exit code, every process's, the fault it acted on
-    (a death, a stopped node, an interrupt, the timeout; empty when the plant ended the run itself) and when every
-    process had stopped (time.monotonic)."""
+    (a death, a stopped node, an interrupt, the timeout; empty when the plant ended the run itself), and when the
+    nodes and then every process had stopped (time.monotonic)."""
 
     plant_rc: int
     codes: dict[str, int]
     fault: str = ""
     t_fault: float | None = None
-    t_stopped: float = 0.0
+    t_stopped: float = 0.0  # every process, the recorder included (the bag closed)
     refused: bool = False
+    t_nodes_stopped: float = 0.0  # the plant and the controllers: the run has ended
 
 
 def _write_abort_reason(setup: RunSetup, reason: str) -> None:
@@ -350,17 +351,24 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
             _write_abort_reason(setup, fault)
             if "plant" in procs:
                 stop_all([procs["plant"]], 2.0)
-            stop_all(unique, 3.0)
+            rec = procs.get("recorder")
+            if rec is not None:  # it drains what DDS delivered and closes the bag while the controllers stop
+                _signal_all([rec], signal.SIGINT)
+            stop_all([p for p in unique if p is not rec], 3.0)
+            t_nodes = time.monotonic()
+            if rec is not None:
+                stop_all([rec], 3.0)
         else:
             # the plant ended the run: the recorder closes by itself once the end state and every message are in
             t_end = time.monotonic() + RECORDER_GRACE_S
             while procs["recorder"].poll() is None and intr.signal is None and time.monotonic() < t_end:
                 time.sleep(POLL_S)
             stop_all([p for p in unique if p is not procs["recorder"]], 3.0)
+            t_nodes = time.monotonic()
             stop_all([procs["recorder"]], 3.0)
         codes = {names[r]: procs[r].returncode for r in ROLES if r in procs}
         plant_rc = procs["plant"].returncode if "plant" in procs else 3
-        return Ending(2 if refused else plant_rc, codes, fault, t_fault, time.monotonic(), refused)
+        return Ending(2 if refused else plant_rc, codes, fault, t_fault, time.monotonic(), refused, t_nodes)
     finally:
         for p in procs.values():
             if p.poll() is None:
@@ -452,8 +460,8 @@ def _run_composed_process(setup: RunSetup, domain: int, args: Any, rt_priority: 
         finally:
             if proc.poll() is None:
                 stop_all([proc], 1.0)
-    return Ending(2 if refused else proc.returncode, {"composed": proc.returncode}, fault, t_fault,
-                  time.monotonic(), refused)
+    t = time.monotonic()
+    return Ending(2 if refused else proc.returncode, {"composed": proc.returncode}, fault, t_fault, t, refused, t)
 
 
 def _finish_outputs(setup: RunSetup, status: dict[str, Any], metrics: dict[str, Any] | None,
@@ -535,10 +543,15 @@ def _report(setup: RunSetup, ending: Ending, wall: float, args: Any, scen: sc.Sc
     from f18_sil.bag import BagError, bag_metrics, read_bag
     from f18_sil.core.metrics import PAPER_RESULTS, metrics_table
 
+    def after(t: float) -> float | None:
+        return t - ending.t_fault if ending.t_fault else None
+
     status: dict[str, Any] = {"run_id": setup.run_id, "exit_codes": ending.codes,
                               "launcher_fault": ending.fault or None,
+                              "nodes_stopped_monotonic_s": ending.t_nodes_stopped,
                               "stopped_monotonic_s": ending.t_stopped,
-                              "stop_after_fault_s": (ending.t_stopped - ending.t_fault) if ending.t_fault else None}
+                              "nodes_stopped_after_fault_s": after(ending.t_nodes_stopped),
+                              "stop_after_fault_s": after(ending.t_stopped)}
     if ending.refused:
         print(f"f18-sil launch: {ending.fault}: a node refused its parameters; logs in {setup.bag_dir / 'logs'}",
               file=sys.stderr)
@@ -571,8 +584,9 @@ def _report(setup: RunSetup, ending: Ending, wall: float, args: Any, scen: sc.Sc
     print(f"{setup.run_id}: {status['end_state']} ({status['reason']}); {sim:.2f} s simulated in {wall:.1f} s wall "
           f"({sim / wall:.2f}x real time); exit codes {ending.codes}")
     if ending.fault:
-        print(f"  ended by the launcher: {ending.fault}; every node stopped "
-              f"{status['stop_after_fault_s']:.2f} s after it")
+        print(f"  ended by the launcher: {ending.fault}; the plant and the controllers stopped "
+              f"{status['nodes_stopped_after_fault_s']:.2f} s after it, the bag was closed after "
+              f"{status['stop_after_fault_s']:.2f} s")
     print(metrics_table(cols))
     print(f"bag: {setup.bag_dir}")
     if contents.loop_stats:
