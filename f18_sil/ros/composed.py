@@ -12,14 +12,10 @@ def main(argv: list[str] | None = None) -> int:
     from f18_sil.core.errors import ScenarioError
     from f18_sil.ros.run import EXIT_ABORTED, EXIT_OK, EXIT_REJECTED, run_composed
 
-    import signal
-
     from f18_sil.core.safe_io import read_text_capped
+    from f18_sil.ros.run import STOP
 
-    def interrupt(signum: int, _frame: object) -> None:
-        raise KeyboardInterrupt(f"signal {signum}")
-
-    signal.signal(signal.SIGTERM, interrupt)  # SIGINT raises KeyboardInterrupt already
+    STOP.install()  # SIGINT/SIGTERM end the run ABORTED, on the record (f18_sil.ros.run.run_composed)
     argv = sys.argv[1:] if argv is None else argv
     try:
         manifest = yaml.safe_load(read_text_capped(argv[0], "manifest", 1 << 24, ScenarioError))

@@ -30,6 +30,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout, String
 
 from f18_sil.bag import array_rows
+from f18_sil.ros.stop import STOP
 from f18_sim.core.eom import STATE_NAMES
 
 NAMESPACE = "/f18"
@@ -89,8 +90,9 @@ class BlockingPublisher:
     With KEEP_ALL, Fast DDS does not block forever when a reader lags: ``publish`` raises ``RCLError`` ("cannot
     publish data") once the writer's blocking time has passed (measured here: a replay at full speed into a
     recorder). The history is freed by DDS's own threads as acknowledgements arrive, so retrying after a short sleep
-    is safe even inside a callback. Past ``timeout_s`` the error is raised: a reader that stopped taking messages
-    is a fault, not a reason to hang."""
+    is safe even inside a callback. Past ``timeout_s``, or once the process is asked to stop (a reader that died
+    holds the history for good), the error is raised: a reader that stopped taking messages is a fault, not a
+    reason to hang."""
 
     def __init__(self, publisher, timeout_s: float = 30.0) -> None:  # type: ignore[no-untyped-def]
         self.pub = publisher
@@ -105,7 +107,7 @@ class BlockingPublisher:
             except RCLError:
                 now = time.monotonic()
                 deadline = deadline or now + self.timeout_s
-                if now > deadline:
+                if now > deadline or STOP:
                     raise
                 time.sleep(0.0005)
 

@@ -346,15 +346,12 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
             fault, t_fault, refused = watch(procs, names, time.monotonic() + timeout_s, intr)
         unique = list({p.pid: p for p in procs.values()}.values())
         if fault:
-            # the launcher ends the run: the plant first (it puts ABORTED and this reason on the record), then
-            # the rest at once (the recorder drains what DDS delivered, then closes the bag)
             _write_abort_reason(setup, fault)
-            if "plant" in procs:
-                stop_all([procs["plant"]], 2.0)
             rec = procs.get("recorder")
-            if rec is not None:  # it drains what DDS delivered and closes the bag while the controllers stop
-                _signal_all([rec], signal.SIGINT)
-            stop_all([p for p in unique if p is not rec], 3.0)
+            nodes = [p for p in unique if p is not rec]
+            # the plant and the controllers at once (the plant puts the reason on the record as it stops), then
+            # the recorder, which drains what DDS delivered and closes the bag
+            stop_all(nodes, 3.0)
             t_nodes = time.monotonic()
             if rec is not None:
                 stop_all([rec], 3.0)

@@ -26,6 +26,7 @@ from rclpy.task import Future
 
 from f18_sil.core.errors import ScenarioError
 from f18_sil.ros.nodes import NODE_CLASSES, PlantNode
+from f18_sil.ros.stop import STOP
 
 EXIT_OK, EXIT_INTERNAL, EXIT_REJECTED, EXIT_ABORTED = 0, 1, 2, 3
 
@@ -65,8 +66,6 @@ def spin_until(executor: Any, done: Any, poll_s: float = 0.05, plant: Any = None
         plant.rt_poll()  # real time: the steps that are due
 
 
-def _interrupt(signum: int, _frame: Any) -> None:
-    raise KeyboardInterrupt(f"signal {signum}")
 
 
 ABORT_FILE_ENV = "F18_ABORT_FILE"
@@ -101,12 +100,15 @@ def ignore_stop_signals() -> None:
 
 def init_keeping_context(argv: list[str]) -> None:
     """rclpy.init without rclpy's own SIGINT handler (which shuts the context down at once): SIGINT and SIGTERM
-    raise KeyboardInterrupt instead, so that a node can still publish its end state before it exits."""
-    import signal
-
+    set :data:`STOP` instead, so that a node can still publish its end state before it exits."""
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    STOP.install()
+
+
+def _finish_stopped(node: Any) -> None:
+    """The plant was asked to stop mid-run: ABORTED on the record, with the launcher's reason."""
+    why = abort_reason("SIGINT/SIGTERM: stopped by the launcher or the user")
+    node._finish("ABORTED", f"stopped at step {node.stepper.k}: {why}")
 
 
 def freeze_heap() -> None:
@@ -150,7 +152,9 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
         executor.add_node(node)
         freeze_heap()
         raise_priority()
-        spin_until(executor, lambda: node.end_state is not None, plant=node)
+        spin_until(executor, lambda: node.end_state is not None or bool(STOP), plant=node)
+        if node.end_state is None:  # asked to stop mid-run
+            _finish_stopped(node)
         # let the readers (the recorder above all) acknowledge the last messages; one budget for all, short after
         # an abort, when a reader may be the node that died (a dead reader never acknowledges)
         deadline = time.monotonic() + (5.0 if node.end_state == "COMPLETED" else ABORT_ACK_S)
@@ -168,8 +172,7 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
         if node is not None and node.end_state is None:  # stopped mid-run: say so, on the record
             rc = EXIT_ABORTED
             try:
-                why = abort_reason("SIGINT/SIGTERM: stopped by the launcher or the user")
-                node._finish("ABORTED", f"stopped at step {node.stepper.k}: {why}")
+                _finish_stopped(node)
                 node.pub_status.wait_for_all_acked(rclpy.duration.Duration(seconds=ABORT_ACK_S))
             except Exception:  # noqa: BLE001 - the context may be gone already; the recorder marks the bag then
                 pass
@@ -201,7 +204,7 @@ def group_main(roles: list[str], argv: list[str]) -> int:
             executor.add_node(nodes[-1])
         freeze_heap()
         raise_priority()
-        spin_until(executor, lambda: False)
+        spin_until(executor, lambda: bool(STOP))
     except ScenarioError as exc:
         print(f"f18_{name}: parameter refused: {exc}", file=sys.stderr)
         rc = EXIT_REJECTED
@@ -264,18 +267,9 @@ def recorder_main(argv: list[str] | None = None) -> int:
     except (F18SilError, yaml.YAMLError) as exc:
         print(f"f18-recorder: {exc}", file=sys.stderr)
         return EXIT_REJECTED
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop_asked: list[float] = []
-
-    def ask_stop(signum: int, _frame: Any) -> None:
-        # a stop request does not interrupt the recording at once: what DDS has delivered but the recorder not yet
-        # taken (the plant's last steps and its ABORTED status) is drained first, briefly
-        stop_asked.append(time.monotonic())
-
-    import signal as _signal
-
-    _signal.signal(_signal.SIGINT, ask_stop)
-    _signal.signal(_signal.SIGTERM, ask_stop)
+    # a stop request does not end the recording at once: what DDS has delivered but the recorder not yet taken
+    # (the plant's last steps and its ABORTED status) is drained first, briefly
+    init_keeping_context(argv)
     node = None
     rc = EXIT_OK
     try:
@@ -293,13 +287,13 @@ def recorder_main(argv: list[str] | None = None) -> int:
         def done() -> bool:
             if rec.complete():
                 return True
-            if not stop_asked:
+            if STOP.t is None:
                 return False
             now = time.monotonic()
-            return now - rec.last_arrival > RECORDER_DRAIN_QUIET_S or now - stop_asked[0] > RECORDER_DRAIN_MAX_S
+            return now - rec.last_arrival > RECORDER_DRAIN_QUIET_S or now - STOP.t > RECORDER_DRAIN_MAX_S
 
         spin_until(executor, done, poll_s=0.02)
-        if stop_asked and rec.end_state is None:
+        if STOP and rec.end_state is None:
             rec.end_state, rec.end_reason = "ABORTED", abort_reason("the recorder was stopped before the run ended")
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -339,7 +333,7 @@ def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "
     own_context = context is None
     if own_context:
         context = rclpy.Context()
-        # arguments go to each node (cli_args); no rclpy signal handler: SIGINT raises KeyboardInterrupt, so that
+        # arguments go to each node (cli_args); no rclpy signal handler: SIGINT and SIGTERM set STOP, so that
         # the plant still says ABORTED on the record
         rclpy.init(context=context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
@@ -366,13 +360,10 @@ def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "
         raise_priority()
         plant = nodes["plant"]
         rec = nodes.get("recorder")
-        try:
-            spin_until(executor, lambda: (plant.end_state is not None and (rec is None or rec.complete()))
-                       or (rec is not None and rec.failed is not None), plant=plant)
-        except KeyboardInterrupt:  # SIGINT/SIGTERM (f18_sil.ros.composed): the run ends ABORTED, on the record
-            if plant.end_state is None:
-                plant._finish("ABORTED", f"stopped at step {plant.stepper.k}: "
-                                         f"{abort_reason('SIGINT/SIGTERM: stopped by the launcher or the user')}")
+        spin_until(executor, lambda: (plant.end_state is not None and (rec is None or rec.complete()))
+                   or (rec is not None and rec.failed is not None) or bool(STOP), plant=plant)
+        if STOP and plant.end_state is None:  # SIGINT/SIGTERM (f18_sil.ros.composed): ABORTED, on the record
+            _finish_stopped(plant)
             t_end = time.monotonic() + RECORDER_DRAIN_MAX_S
             while rec is not None and not rec.complete() and time.monotonic() < t_end:
                 executor.spin_until_future_complete(Future(), timeout_sec=0.02)

@@ -1,0 +1,106 @@
+#!/usr/bin/env python3
+"""Golden results: the SHA-256 of every time history of a fixed set of runs, and a decimated copy at full
+precision, so that a change meant to keep the numbers (a refactor) can be held to them bit for bit.
+
+    python scripts/golden.py                  # compare with tests/data/golden.json (exit 1 on a difference)
+    python scripts/golden.py --write FILE     # record (a new file, or one this script wrote, with --overwrite)
+
+tests/crosscheck/test_golden.py runs the comparison. The recorded file names the commit it was made on.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+GOLDEN = ROOT / "tests" / "data" / "golden.json"
+DECIMATE = 1000  # every 1000th plant step is kept at full precision, to say how far a result moved
+
+#: (name, scenario, --set overrides, mode): the four paper cases, a command delay, the surface limits (a
+#: divergence at 14.8 s, with its reason), the actuator lag, and the continuous mode (short: it is slow)
+CASES = (
+    ("fc1-turn", "paper-fc1-turn", [], "multirate"),
+    ("fc1-helix", "paper-fc1-helix", [], "multirate"),
+    ("fc2-turn", "paper-fc2-turn", [], "multirate"),
+    ("fc2-helix", "paper-fc2-helix", [], "multirate"),
+    ("fc1-turn-delay3", "paper-fc1-turn", ["duration_s=20", "rates.command_delay_steps=3"], "multirate"),
+    ("fc1-turn-limits", "paper-fc1-turn", ["actuators.limits=true"], "multirate"),
+    ("fc1-turn-lag", "paper-fc1-turn", ["duration_s=20", "actuators.lag_s=0.02", "actuators.limits=true"],
+     "multirate"),
+    ("fc2-helix-continuous", "paper-fc2-helix", ["duration_s=3"], "continuous"),
+)
+
+
+def record(name: str, scenario: str, overrides: list[str], mode: str, engine: str = "fast") -> dict:
+    from f18_sil.core import scenario as sc
+    from f18_sil.core.closed_loop import simulate
+
+    res = simulate(sc.load(scenario, overrides, mode).config, mode, engine)
+    arrays = res.as_arrays()
+    out = {"reason": str(res.reason), "diverged": bool(res.diverged), "sha256": {}, "decimated": {}}
+    for key in sorted(arrays):
+        a = np.ascontiguousarray(np.asarray(arrays[key], dtype=float))
+        out["sha256"][key] = hashlib.sha256(a.tobytes()).hexdigest()
+        out["decimated"][key] = a[::DECIMATE].tolist()
+    return out
+
+
+def record_all(engine: str = "fast") -> dict:
+    return {name: record(name, s, ov, mode, engine) for name, s, ov, mode in CASES}
+
+
+def differences(golden: dict, now: dict) -> list[str]:
+    """What differs, per case and series: the hash, and the largest deviation in the decimated samples."""
+    out = []
+    for name, g in golden["cases"].items():
+        n = now.get(name)
+        if n is None:
+            out.append(f"{name}: not run")
+            continue
+        if (g["reason"], g["diverged"]) != (n["reason"], n["diverged"]):
+            out.append(f"{name}: end {g['reason']!r} -> {n['reason']!r}")
+        for key, h in g["sha256"].items():
+            if n["sha256"].get(key) != h:
+                a, b = np.asarray(g["decimated"][key]), np.asarray(n["decimated"].get(key, []))
+                dev = float(np.nanmax(np.abs(a - b))) if a.shape == b.shape else float("nan")
+                out.append(f"{name}.{key}: not bit-identical (largest deviation in the decimated samples {dev:.3g})")
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--write", default=None, metavar="FILE", help="record the golden results into FILE")
+    ap.add_argument("--overwrite", action="store_true", help="replace FILE if this script wrote it before")
+    args = ap.parse_args()
+    if args.write:
+        from f18_sil.core.errors import F18SilError
+        from f18_sil.core.safe_io import OutputFiles
+
+        try:
+            out, name = OutputFiles.for_file(args.write, "--write", args.overwrite, "golden")
+            out.check([name])
+        except F18SilError as exc:
+            ap.error(str(exc))
+        import f18_sil
+
+        src = Path(f18_sil.__file__).resolve().parents[1]  # the tree that ran (PYTHONPATH may name another)
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=src).stdout.strip()
+        doc = {"commit": commit, "cases": record_all()}
+        out.write_text(name, json.dumps(doc, indent=0) + "\n")
+        print(f"wrote {args.write} ({len(doc['cases'])} cases, commit {commit[:7]})")
+        return 0
+    golden = json.loads(GOLDEN.read_text())
+    diff = differences(golden, record_all())
+    print("\n".join(diff) if diff else f"bit-identical to {golden['commit'][:7]} in every case")
+    return 1 if diff else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
