@@ -4,6 +4,8 @@ precision, so that a change meant to keep the numbers (a refactor) can be held t
 
     python scripts/golden.py                  # compare with tests/data/golden.json (exit 1 on a difference)
     python scripts/golden.py --write FILE     # record (a new file, or one this script wrote, with --overwrite)
+    python scripts/golden.py --write FILE --tree DIR   # record what the checkout DIR computes (e.g. an older
+                                                       # commit's worktree), run with PYTHONPATH=DIR
 
 tests/crosscheck/test_golden.py runs the comparison. The recorded file names the commit it was made on.
 """
@@ -78,7 +80,16 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", default=None, metavar="FILE", help="record the golden results into FILE")
     ap.add_argument("--overwrite", action="store_true", help="replace FILE if this script wrote it before")
+    ap.add_argument("--tree", default=None, metavar="DIR", help="with --write: record what checkout DIR computes")
+    ap.add_argument("--emit", action="store_true", help=argparse.SUPPRESS)  # the records as JSON on stdout
     args = ap.parse_args()
+    if args.emit:
+        import f18_sil
+
+        src = Path(f18_sil.__file__).resolve().parents[1]  # the tree that ran (PYTHONPATH may name another)
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=src).stdout.strip()
+        print(json.dumps({"commit": commit, "cases": record_all()}))
+        return 0
     if args.write:
         from f18_sil.core.errors import F18SilError
         from f18_sil.core.safe_io import OutputFiles
@@ -88,13 +99,16 @@ def main() -> int:
             out.check([name])
         except F18SilError as exc:
             ap.error(str(exc))
-        import f18_sil
+        import os
 
-        src = Path(f18_sil.__file__).resolve().parents[1]  # the tree that ran (PYTHONPATH may name another)
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=src).stdout.strip()
-        doc = {"commit": commit, "cases": record_all()}
+        env = dict(os.environ, PYTHONPATH=str(Path(args.tree).resolve())) if args.tree else None
+        r = subprocess.run([sys.executable, __file__, "--emit"], capture_output=True, text=True, env=env)
+        if r.returncode:
+            print(r.stderr, file=sys.stderr)
+            return 1
+        doc = json.loads(r.stdout)
         out.write_text(name, json.dumps(doc, indent=0) + "\n")
-        print(f"wrote {args.write} ({len(doc['cases'])} cases, commit {commit[:7]})")
+        print(f"wrote {args.write} ({len(doc['cases'])} cases, commit {doc['commit'][:7]})")
         return 0
     golden = json.loads(GOLDEN.read_text())
     diff = differences(golden, record_all())

@@ -347,6 +347,7 @@ class OutputFiles:
         p.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
         try:
+            os.fchmod(fd, 0o644)  # mkstemp's 0600 is for the temporary name; the result is an ordinary file
             with os.fdopen(fd, "wb") as f:
                 f.write(data)
             os.replace(tmp, p)
