@@ -22,7 +22,7 @@ import stat
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -245,6 +245,7 @@ class Ending:
     t_stopped: float = 0.0  # every process, the recorder included (the bag closed)
     refused: bool = False
     t_nodes_stopped: float = 0.0  # the plant and the controllers: the run has ended
+    exit_times: dict[str, float | None] = field(default_factory=dict)  # process -> when it was seen gone
 
 
 def _write_abort_reason(setup: RunSetup, reason: str) -> None:
@@ -265,13 +266,20 @@ def _signal_all(procs: list[subprocess.Popen], sig: int) -> None:
                 os.killpg(p.pid, signal.SIGCONT)
 
 
-def stop_all(procs: list[subprocess.Popen], budget_s: float = 3.0) -> None:
+def stop_all(procs: list[subprocess.Popen], budget_s: float = 3.0,
+             exited: dict[int, float] | None = None) -> None:
     """SIGINT to every process at once, then SIGTERM, then SIGKILL, each with a share of the budget (each signal
-    followed by SIGCONT, so that a stopped node handles it)."""
+    followed by SIGCONT, so that a stopped node handles it). ``exited``: pid -> when it was seen gone."""
+    exited = {} if exited is None else exited
     for sig, share in ((signal.SIGINT, 0.6), (signal.SIGTERM, 0.3), (signal.SIGKILL, 0.1)):
         _signal_all(procs, sig)
         end = time.monotonic() + max(0.2, budget_s * share)
-        while time.monotonic() < end and any(p.poll() is None for p in procs):
+        while True:
+            for p in procs:
+                if p.pid not in exited and p.poll() is not None:
+                    exited[p.pid] = time.monotonic()
+            if all(p.pid in exited for p in procs) or time.monotonic() >= end:
+                break
             time.sleep(0.005)
         if all(p.poll() is not None for p in procs):
             return
@@ -345,27 +353,30 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
         else:
             fault, t_fault, refused = watch(procs, names, time.monotonic() + timeout_s, intr)
         unique = list({p.pid: p for p in procs.values()}.values())
+        exited: dict[int, float] = {}
         if fault:
             _write_abort_reason(setup, fault)
             rec = procs.get("recorder")
             nodes = [p for p in unique if p is not rec]
             # the plant and the controllers at once (the plant puts the reason on the record as it stops), then
             # the recorder, which drains what DDS delivered and closes the bag
-            stop_all(nodes, 3.0)
+            stop_all(nodes, 3.0, exited)
             t_nodes = time.monotonic()
             if rec is not None:
-                stop_all([rec], 3.0)
+                stop_all([rec], 3.0, exited)
         else:
             # the plant ended the run: the recorder closes by itself once the end state and every message are in
             t_end = time.monotonic() + RECORDER_GRACE_S
             while procs["recorder"].poll() is None and intr.signal is None and time.monotonic() < t_end:
                 time.sleep(POLL_S)
-            stop_all([p for p in unique if p is not procs["recorder"]], 3.0)
+            stop_all([p for p in unique if p is not procs["recorder"]], 3.0, exited)
             t_nodes = time.monotonic()
-            stop_all([procs["recorder"]], 3.0)
+            stop_all([procs["recorder"]], 3.0, exited)
         codes = {names[r]: procs[r].returncode for r in ROLES if r in procs}
+        exit_times = {names[r]: exited.get(procs[r].pid) for r in ROLES if r in procs}
         plant_rc = procs["plant"].returncode if "plant" in procs else 3
-        return Ending(2 if refused else plant_rc, codes, fault, t_fault, time.monotonic(), refused, t_nodes)
+        return Ending(2 if refused else plant_rc, codes, fault, t_fault, time.monotonic(), refused, t_nodes,
+                      exit_times)
     finally:
         for p in procs.values():
             if p.poll() is None:
@@ -548,7 +559,9 @@ def _report(setup: RunSetup, ending: Ending, wall: float, args: Any, scen: sc.Sc
                               "nodes_stopped_monotonic_s": ending.t_nodes_stopped,
                               "stopped_monotonic_s": ending.t_stopped,
                               "nodes_stopped_after_fault_s": after(ending.t_nodes_stopped),
-                              "stop_after_fault_s": after(ending.t_stopped)}
+                              "stop_after_fault_s": after(ending.t_stopped),
+                              "exited_after_fault_s": {n: after(t) if t else None
+                                                       for n, t in ending.exit_times.items()}}
     if ending.refused:
         print(f"f18-sil launch: {ending.fault}: a node refused its parameters; logs in {setup.bag_dir / 'logs'}",
               file=sys.stderr)

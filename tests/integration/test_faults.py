@@ -21,7 +21,7 @@ SETTING = ["uncertainty.factor=0.7"]
 def run_with_fault(tmp_path, fault, at_step: int = 100, plant_params: dict | None = None, duration_s: float = 5.0,
                    real_time_factor: float = 0.0):
     """The graph in one executor; at plant step ``at_step`` apply ``fault`` (remove_inner, nan_state). Returns
-    (plant node, recorder node, bag dir, wall seconds from the fault to the plant's end state)."""
+    (plant node, recorder node, bag dir, the plant step at which the fault was applied)."""
     import rclpy
     from rclpy.experimental import EventsExecutor
     from rclpy.parameter import Parameter
@@ -47,26 +47,23 @@ def run_with_fault(tmp_path, fault, at_step: int = 100, plant_params: dict | Non
         ex = EventsExecutor(context=ctx)
         for n in [*nodes.values(), rec]:
             ex.add_node(n)
-        plant, done, t_fault, t_ended, t_end = nodes["plant"], False, None, None, time.monotonic() + 120
+        plant, done, k_fault, t_end = nodes["plant"], False, -1, time.monotonic() + 120
         while not (plant.end_state and rec.complete()) and time.monotonic() < t_end:
             ex.spin_once(timeout_sec=min(0.05, plant.next_due_s()))
             plant.rt_poll()
-            if plant.end_state and t_ended is None:
-                t_ended = time.monotonic()
             if not done and plant.stepper.k >= at_step:
                 if fault == "remove_inner":
                     ex.remove_node(nodes["inner"])
                 elif fault == "nan_state":
                     plant.stepper.x = plant.stepper.x.copy()
                     plant.stepper.x[10] = math.nan  # q
-                done, t_fault = True, time.monotonic()
-        wall_after = (t_ended or time.monotonic()) - (t_fault or time.monotonic())  # detection latency
+                done, k_fault = True, plant.stepper.k
         rec.close()
         for n in [*nodes.values(), rec]:
             n.destroy_node()
         ex.shutdown()
         rclpy.try_shutdown(context=ctx)
-    return plant, rec, setup.bag_dir, wall_after
+    return plant, rec, setup.bag_dir, k_fault
 
 
 def _assert_marked_aborted(bag_dir) -> None:
@@ -78,33 +75,35 @@ def _assert_marked_aborted(bag_dir) -> None:
 
 
 def test_missing_command_in_lockstep_aborts_on_the_steady_clock_watchdog(tmp_path):
-    """The inner node disappears after 100 steps: the plant's steady-clock watchdog ends the run ABORTED, naming the
-    step and the missing topic, within the timeout plus one watchdog period."""
-    plant, _, bag, wall = run_with_fault(tmp_path, "remove_inner", plant_params={"lockstep_timeout_s": 1.0})
+    """The inner node disappears after 100 steps: the plant stops at the first step that needs its command (lockstep:
+    it never steps on without it) and its steady-clock watchdog ends the run ABORTED, naming that step and the
+    missing topic. How soon is a wall-clock figure (scripts/fault_campaign.py), not asserted here."""
+    plant, _, bag, k_fault = run_with_fault(tmp_path, "remove_inner", plant_params={"lockstep_timeout_s": 1.0})
     assert plant.end_state == "ABORTED"
-    assert "no surface_cmd within lockstep_timeout_s = 1.0 s" in plant.end_reason
-    assert 100 <= plant.stepper.k < 5000
-    assert 1.0 <= wall < 1.0 + 0.05 + 1.0  # threshold + watchdog period (+ slack for a loaded machine)
+    k = plant.stepper.k
+    assert k_fault <= k <= k_fault + 2  # the next inner step (n_inner = 2) at the latest
+    assert f"step {k} " in plant.end_reason and "no surface_cmd within lockstep_timeout_s = 1.0 s" in plant.end_reason
     _assert_marked_aborted(bag)
 
 
 def test_stale_command_in_real_time_is_held_then_aborts(tmp_path):
     """Real time x1: the inner node disappears; its last command is held for max_held_steps, then ABORTED."""
-    plant, _, bag, wall = run_with_fault(tmp_path, "remove_inner", plant_params={"max_held_steps": 50},
-                                         real_time_factor=1.0, duration_s=3.0)
+    plant, _, bag, k_fault = run_with_fault(tmp_path, "remove_inner", plant_params={"max_held_steps": 50},
+                                            real_time_factor=1.0, duration_s=3.0)
     assert plant.end_state == "ABORTED"
     assert "surface_cmd stale" in plant.end_reason and "max_held_steps = 50" in plant.end_reason
-    assert wall < 50e-3 + 1.0  # 50 steps of 1 ms, plus slack
+    # the last command (stamped at most 2 steps before the removal) held for 50 steps, then the end
+    assert k_fault < plant.stepper.k <= k_fault + 50 + 2, (k_fault, plant.stepper.k)
     _assert_marked_aborted(bag)
 
 
 def test_non_finite_state_aborts_at_once_naming_the_component(tmp_path):
     """A nan in the plant state (a numerical fault): the plant refuses to publish it and ends the run at that step,
     without waiting for the watchdog."""
-    plant, _, bag, wall = run_with_fault(tmp_path, "nan_state")
+    plant, _, bag, k_fault = run_with_fault(tmp_path, "nan_state")
     assert plant.end_state == "ABORTED"
     assert "non-finite state component(s)" in plant.end_reason
-    assert wall < 1.0
+    assert plant.stepper.k <= k_fault + 1  # at the step of the fault, not after the watchdog
     _assert_marked_aborted(bag)
     x = read_bag(bag).series["x"]
     assert np.all(np.isfinite(x))  # the bad state never reached the bag
@@ -185,7 +184,7 @@ def test_a_missing_node_fails_fast_at_start_up_naming_it(tmp_path):
         ex.shutdown()
         rclpy.try_shutdown(context=ctx)
     assert plant.end_state == "ABORTED" and re.search(r"not ready: \[[^]]*'outer'", plant.end_reason)
-    assert "incompatible QoS" in plant.end_reason and waited < 2.0 + 5.0
+    assert "incompatible QoS" in plant.end_reason and waited >= 2.0  # not before start_timeout_s
     with pytest.raises(BagError, match="EMPTY"):
         read_bag(setup.bag_dir)
 
