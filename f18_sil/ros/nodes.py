@@ -50,6 +50,7 @@ from f18_sil.core.closed_loop import check_envelope, check_state
 from f18_sil.core.errors import F18SilError
 from f18_sil.ros import interfaces as itf
 from f18_sil.ros import rosparams
+from f18_sil.ros.stop import STOP, abort_reason
 from f18_sil.ros.wire import BlockWire, ClockWire, OdometryWire, OmegaWire, SurfaceWire
 from f18_sim.core.eom import Plant, body_yaw, euler_angles
 from f18_sim.core.stepper import PlantStepper
@@ -232,9 +233,17 @@ class PlantNode(F18Node):
             self._t_ready = time.monotonic()
         return time.monotonic() - self._t_ready >= self.SETTLE_S
 
+    def finish_stopped(self) -> None:
+        """SIGINT/SIGTERM to this process mid-run: ABORTED on the record, with the launcher's reason."""
+        why = abort_reason("SIGINT/SIGTERM: stopped by the launcher or the user")
+        self._finish("ABORTED", f"stopped at step {self.stepper.k}: {why}")
+
     def _tick(self) -> None:
         now = time.monotonic()
         if self.end_state is not None:
+            return
+        if STOP:  # looked at here too: in one busy process (--composed) the executor's spin may not return
+            self.finish_stopped()
             return
         if not self.started:
             if self._graph_ready():

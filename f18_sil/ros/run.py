@@ -26,7 +26,7 @@ from rclpy.task import Future
 
 from f18_sil.core.errors import ScenarioError
 from f18_sil.ros.nodes import NODE_CLASSES, PlantNode
-from f18_sil.ros.stop import STOP
+from f18_sil.ros.stop import ABORT_ACK_S, STOP, abort_reason
 
 EXIT_OK, EXIT_INTERNAL, EXIT_REJECTED, EXIT_ABORTED = 0, 1, 2, 3
 
@@ -68,28 +68,6 @@ def spin_until(executor: Any, done: Any, poll_s: float = 0.05, plant: Any = None
 
 
 
-ABORT_FILE_ENV = "F18_ABORT_FILE"
-#: after an abort, how long the plant waits for its readers to acknowledge its last messages: a reader that died
-#: never does, and the recorder on this host does so within milliseconds
-ABORT_ACK_S = 0.1
-
-
-def abort_reason(default: str) -> str:
-    """Why the launcher stopped this run, from the file it names in ``F18_ABORT_FILE`` (written before it sends
-    SIGINT: a node died, a node was stopped, the launcher itself was interrupted); ``default`` without one."""
-    from f18_sil.core.errors import F18SilError
-    from f18_sil.core.safe_io import read_text_capped
-
-    path = os.environ.get(ABORT_FILE_ENV, "")
-    if not path or not os.path.exists(path):
-        return default
-    try:
-        text = read_text_capped(path, ABORT_FILE_ENV, 4096).strip()
-    except F18SilError:
-        return default
-    return text or default
-
-
 def ignore_stop_signals() -> None:
     """Teardown: a further SIGINT/SIGTERM (the launcher's stop) must not interrupt closing the node half-way."""
     import signal
@@ -107,8 +85,7 @@ def init_keeping_context(argv: list[str]) -> None:
 
 def _finish_stopped(node: Any) -> None:
     """The plant was asked to stop mid-run: ABORTED on the record, with the launcher's reason."""
-    why = abort_reason("SIGINT/SIGTERM: stopped by the launcher or the user")
-    node._finish("ABORTED", f"stopped at step {node.stepper.k}: {why}")
+    node.finish_stopped()
 
 
 def freeze_heap() -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Any
 
@@ -30,3 +31,25 @@ class StopRequest:
 
 
 STOP = StopRequest()
+
+
+ABORT_FILE_ENV = "F18_ABORT_FILE"
+#: after an abort, how long the plant waits for its readers to acknowledge its last messages: a reader that died
+#: never does, and the recorder on this host does so within milliseconds
+ABORT_ACK_S = 0.1
+
+
+def abort_reason(default: str) -> str:
+    """Why the launcher stopped this run, from the file it names in ``F18_ABORT_FILE`` (written before it sends
+    SIGINT: a node died, a node was stopped, the launcher itself was interrupted); ``default`` without one."""
+    from f18_sil.core.errors import F18SilError
+    from f18_sil.core.safe_io import read_text_capped
+
+    path = os.environ.get(ABORT_FILE_ENV, "")
+    if not path or not os.path.exists(path):
+        return default
+    try:
+        text = read_text_capped(path, ABORT_FILE_ENV, 4096).strip()
+    except F18SilError:
+        return default
+    return text or default

@@ -48,12 +48,13 @@ def _node_pid(launcher: int, role: str) -> int:
     raise AssertionError(f"no {role} process under the launcher")
 
 
-def _launch_and(tmp_path: Path, act) -> tuple[subprocess.CompletedProcess, Path, list[int]]:  # type: ignore[no-untyped-def]
-    """Launch a 40 s run, wait until the plant steps (the bag grows), call ``act(launcher_pid)``, wait for the end."""
+def _launch_and(tmp_path: Path, act, extra: tuple[str, ...] = (),  # type: ignore[no-untyped-def]
+                duration_s: float = 40.0) -> tuple[subprocess.CompletedProcess, Path, list[int]]:
+    """Launch a run, wait until the plant steps (the bag grows), call ``act(launcher_pid)``, wait for the end."""
     bags = tmp_path / "bags"
-    p = subprocess.Popen([sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--set", "duration_s=40",
-                          "--no-plots", "--bag-dir", str(bags)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                         text=True)
+    p = subprocess.Popen([sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--set",
+                          f"duration_s={duration_s}", "--no-plots", "--bag-dir", str(bags), *extra],
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     t_end = time.monotonic() + 120
     while time.monotonic() < t_end and p.poll() is None:
         if any(f.stat().st_size > 200_000 for f in bags.glob("*/*.mcap")):
@@ -78,9 +79,11 @@ def _alive(pids: list[int]) -> list[int]:
     return alive
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_to_the_launcher_ends_the_run_aborted_with_its_outputs(tmp_path, sig):
-    r, run, kids = _launch_and(tmp_path, lambda pid: os.kill(pid, sig))
+@pytest.mark.parametrize("sig, layout", [(signal.SIGINT, ()), (signal.SIGTERM, ()), (signal.SIGTERM, ("--composed",))],
+                         ids=["SIGINT", "SIGTERM", "SIGTERM-composed"])
+def test_a_signal_to_the_launcher_ends_the_run_aborted_with_its_outputs(tmp_path, sig, layout):
+    # composed runs about 11x real time: a longer run, so that the signal finds it running
+    r, run, kids = _launch_and(tmp_path, lambda pid: os.kill(pid, sig), layout, 400.0 if layout else 40.0)
     assert r.returncode == 3, r.stdout
     assert not _alive(kids), "nodes left running"
     st = json.loads((run / "status.json").read_text())
