@@ -66,8 +66,6 @@ def spin_until(executor: Any, done: Any, poll_s: float = 0.05, plant: Any = None
         plant.rt_poll()  # real time: the steps that are due
 
 
-
-
 def ignore_stop_signals() -> None:
     """Teardown: a further SIGINT/SIGTERM (the launcher's stop) must not interrupt closing the node half-way."""
     import signal
@@ -81,11 +79,6 @@ def init_keeping_context(argv: list[str]) -> None:
     set :data:`STOP` instead, so that a node can still publish its end state before it exits."""
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     STOP.install()
-
-
-def _finish_stopped(node: Any) -> None:
-    """The plant was asked to stop mid-run: ABORTED on the record, with the launcher's reason."""
-    node.finish_stopped()
 
 
 def freeze_heap() -> None:
@@ -131,7 +124,7 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
         raise_priority()
         spin_until(executor, lambda: node.end_state is not None or bool(STOP), plant=node)
         if node.end_state is None:  # asked to stop mid-run
-            _finish_stopped(node)
+            node.finish_stopped()
         # let the readers (the recorder above all) acknowledge the last messages; one budget for all, short after
         # an abort, when a reader may be the node that died (a dead reader never acknowledges)
         deadline = time.monotonic() + (5.0 if node.end_state == "COMPLETED" else ABORT_ACK_S)
@@ -149,7 +142,7 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
         if node is not None and node.end_state is None:  # stopped mid-run: say so, on the record
             rc = EXIT_ABORTED
             try:
-                _finish_stopped(node)
+                node.finish_stopped()
                 node.pub_status.wait_for_all_acked(rclpy.duration.Duration(seconds=ABORT_ACK_S))
             except Exception:  # noqa: BLE001 - the context may be gone already; the recorder marks the bag then
                 pass
@@ -340,7 +333,7 @@ def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "
         spin_until(executor, lambda: (plant.end_state is not None and (rec is None or rec.complete()))
                    or (rec is not None and rec.failed is not None) or bool(STOP), plant=plant)
         if STOP and plant.end_state is None:  # SIGINT/SIGTERM (f18_sil.ros.composed): ABORTED, on the record
-            _finish_stopped(plant)
+            plant.finish_stopped()
             t_end = time.monotonic() + RECORDER_DRAIN_MAX_S
             while rec is not None and not rec.complete() and time.monotonic() < t_end:
                 executor.spin_until_future_complete(Future(), timeout_sec=0.02)
