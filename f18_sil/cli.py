@@ -21,7 +21,7 @@ import yaml
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_ABORTED = 0, 1, 2, 3
 
 
-def _out_dir(path: str, overwrite: bool, command: str, kind: str) -> Any:
+def _out_dir(path: str, overwrite: bool, command: str) -> Any:
     """The checked output folder of a command (f18_sil.core.safe_io.OutputDir), refused before anything runs."""
     from f18_sil.core.safe_io import OutputDir
 
@@ -60,7 +60,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from f18_sil.core.preflight import check_reference
 
     try:
-        out_dir = _out_dir(args.out, args.overwrite, "simulate", "simulate")
+        out_dir = _out_dir(args.out, args.overwrite, "simulate")
         scen = sc.load(args.scenario, args.set, args.mode)
         check_reference(scen.config)  # condition (14) along the whole reference, before anything runs
     except F18SilError as exc:
@@ -113,7 +113,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     from f18_sil.core.errors import F18SilError, ScenarioError
 
     try:
-        out_dir = _out_dir(args.out, args.overwrite, "campaign", "campaign")
+        out_dir = _out_dir(args.out, args.overwrite, "campaign")
         scen = sc.load(args.scenario, args.set, "multirate")
         from f18_sil.core.preflight import check_reference
 
@@ -304,7 +304,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from f18_sil.plots import plot_run
 
     try:
-        out_dir = _out_dir(args.out, args.overwrite, "plot", "plot")
+        out_dir = _out_dir(args.out, args.overwrite, "plot")
     except F18SilError as exc:
         print(f"f18-sil plot: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -93,6 +93,24 @@ def check_path_text(text: str, field: str) -> Path:
     return Path(text)
 
 
+def writable_ancestor(path: Path, where: str) -> Path:
+    """The deepest existing ancestor of ``path`` (or itself), which must be a folder this process can write in: the
+    missing ones below it are created later. OutputError naming ``where`` otherwise (a file, a dangling or looping
+    symlink, no permission)."""
+    anc = path.absolute()
+    while not os.path.lexists(anc):
+        anc = anc.parent
+    try:
+        is_dir = stat.S_ISDIR(os.stat(anc).st_mode)
+    except OSError as exc:
+        raise OutputError(f"{where}: {str(anc)!r} cannot be used: {exc.strerror}") from None
+    if not is_dir:
+        raise OutputError(f"{where}: {str(anc)!r} is not a folder")
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise OutputError(f"{where}: {str(anc)!r} is not writable")
+    return anc
+
+
 def _read_marker(folder: Path) -> dict[str, Any] | None:
     """The marker of a folder this tool wrote, or None when there is none (or it is not ours)."""
     p = folder / MARKER
@@ -110,17 +128,14 @@ def _read_marker(folder: Path) -> dict[str, Any] | None:
     return doc
 
 
-def _tree(folder: Path) -> tuple[set[str], set[str]]:
-    """(files, folders) below ``folder``, relative, without following symlinks (a symlink counts as a file)."""
-    files, dirs = set(), set()
+def files_below(folder: Path) -> set[str]:
+    """The files below ``folder``, relative, without following symlinks (a symlink to a folder counts as a file)."""
+    files = set()
     for root, dnames, fnames in os.walk(folder, followlinks=False):
         rel = os.path.relpath(root, folder)
-        for d in dnames:
-            p = os.path.join(root, d)
-            (files if os.path.islink(p) else dirs).add(os.path.normpath(os.path.join(rel, d)))
-        for f in fnames:
-            files.add(os.path.normpath(os.path.join(rel, f)))
-    return files, dirs
+        for n in [d for d in dnames if os.path.islink(os.path.join(root, d))] + fnames:
+            files.add(os.path.normpath(os.path.join(rel, n)))
+    return files
 
 
 def _remove_listed(folder: Path, files: list[str]) -> None:
@@ -207,28 +222,14 @@ class OutputDir:
                 if not self.overwrite:
                     raise OutputError(f"{self.field} = {str(p)!r} holds a previous result of f18-sil; give "
                                       "--overwrite to replace it. Nothing was written")
-                files, _ = _tree(p)
+                files = files_below(p)
                 foreign = sorted(files - set(marker["files"]) - {MARKER})
                 if foreign:
                     raise OutputError(f"{self.field} = {str(p)!r} holds files f18-sil did not write "
                                       f"({foreign[:5]}{' ...' if len(foreign) > 5 else ''}); refusing to replace "
                                       "it. Nothing was written")
                 self._old_files = list(marker["files"])
-        parent = p.absolute().parent
-        # the deepest existing ancestor must be a folder we can write in (the missing ones are created at the end)
-        anc = parent
-        while True:
-            try:
-                ast = os.stat(anc)
-                break
-            except FileNotFoundError:
-                anc = anc.parent
-            except OSError as exc:
-                raise OutputError(f"{self.field} = {str(p)!r}: {str(anc)!r} cannot be used: {exc.strerror}") from None
-        if not stat.S_ISDIR(ast.st_mode):
-            raise OutputError(f"{self.field} = {str(p)!r}: {str(anc)!r} is not a folder")
-        if not os.access(anc, os.W_OK | os.X_OK):
-            raise OutputError(f"{self.field} = {str(p)!r}: {str(anc)!r} is not writable")
+        writable_ancestor(p.absolute().parent, f"{self.field} = {str(p)!r}")  # missing folders are made at the end
         return self
 
     def __enter__(self) -> Path:
@@ -249,7 +250,7 @@ class OutputDir:
             self._discard(tmp)
             return
         try:
-            files, _ = _tree(tmp)
+            files = files_below(tmp)
             write_marker(tmp, self.kind, sorted(files - {MARKER}))
             self._install(tmp)
         except BaseException:
@@ -258,7 +259,7 @@ class OutputDir:
 
     def _discard(self, tmp: Path) -> None:
         """Remove the temporary folder of this run (ours: made by mkdtemp) and what we wrote into it."""
-        files, _ = _tree(tmp)
+        files = files_below(tmp)
         _remove_listed(tmp, sorted(files))
 
     def _install(self, tmp: Path) -> None:

@@ -18,7 +18,6 @@ import math
 import os
 import shutil
 import signal
-import stat
 import subprocess
 import sys
 import time
@@ -84,12 +83,9 @@ def prepare_run(scen: sc.Scenario, bag_root: Path, run_id: str | None = None, co
         }
         mf.write_text(yaml.safe_dump(manifest, sort_keys=False))
     except OSError as exc:  # a full disk: what this call created is removed again, nothing is left half-written
-        for f in (work / "params.yaml", work / "manifest.yaml"):
-            with contextlib.suppress(OSError):
-                f.unlink()
-        for d in (work, bag_dir):
-            with contextlib.suppress(OSError):
-                d.rmdir()
+        _remove_work_dir(work)
+        with contextlib.suppress(OSError):
+            bag_dir.rmdir()
         raise OutputError(f"--bag-dir = {str(bag_root)!r}: the run's files cannot be written: {exc.strerror}") from None
     return RunSetup(run_id, bag_dir, work, params_file, mf, manifest, scen,
                     float((node_params or {}).get("lockstep_timeout_s", 10.0)))
@@ -402,21 +398,10 @@ def parse_node_params(items: list[str]) -> dict[str, Any]:
 def _check_bag_root(text: str) -> tuple[Path, Path]:
     """``--bag-dir``: a folder (existing, or one the launcher may create; each run gets a new folder inside it).
     Returns (the path, its deepest existing ancestor)."""
-    from f18_sil.core.safe_io import OutputError, check_path_text
+    from f18_sil.core.safe_io import check_path_text, writable_ancestor
 
     p = check_path_text(text, "--bag-dir")
-    anc = p.absolute()
-    while not os.path.lexists(anc):
-        anc = anc.parent
-    try:
-        is_dir = stat.S_ISDIR(os.stat(anc).st_mode)
-    except OSError as exc:
-        raise OutputError(f"--bag-dir = {text!r}: {str(anc)!r} cannot be used: {exc.strerror}") from None
-    if not is_dir:
-        raise OutputError(f"--bag-dir = {text!r}: {str(anc)!r} is not a folder")
-    if not os.access(anc, os.W_OK | os.X_OK):
-        raise OutputError(f"--bag-dir = {text!r}: {str(anc)!r} is not writable")
-    return p, anc
+    return p, writable_ancestor(p, f"--bag-dir = {text!r}")
 
 
 def _check_launch_args(args: Any) -> tuple[sc.Scenario, tuple[str, ...], dict[str, Any], Path]:
@@ -475,7 +460,7 @@ def _run_composed_process(setup: RunSetup, domain: int, args: Any, rt_priority: 
 def _finish_outputs(setup: RunSetup, status: dict[str, Any], metrics: dict[str, Any] | None,
                     contents: Any, plots: bool, name: str) -> None:
     """metrics.json, status.json, the figures and the folder's marker (every file in it is the tool's own)."""
-    from f18_sil.core.safe_io import _tree, write_marker
+    from f18_sil.core.safe_io import files_below, write_marker
 
     d = setup.bag_dir
     if metrics is not None:
@@ -485,17 +470,17 @@ def _finish_outputs(setup: RunSetup, status: dict[str, Any], metrics: dict[str, 
         from f18_sil.plots import plot_run
 
         plot_run(contents.series, d / "figures", name)
-    files, _ = _tree(d)
+    files = files_below(d)
     write_marker(d, "f18-sil launch", sorted(f for f in files if not f.startswith(WORK_DIR_NAME + "/")))
 
 
-def _remove_work_dir(setup: RunSetup) -> None:
-    """The launch's own hidden folder (created by prepare_run, files of this launch only)."""
+def _remove_work_dir(work_dir: Path) -> None:
+    """The launch's own hidden folder (created by prepare_run): its files, by name, then the folder if empty."""
     for f in ("params.yaml", "manifest.yaml", "abort_reason", "abort_reason.tmp"):
         with contextlib.suppress(OSError):
-            (setup.work_dir / f).unlink()
+            (work_dir / f).unlink()
     with contextlib.suppress(OSError):
-        setup.work_dir.rmdir()
+        work_dir.rmdir()
 
 
 def cmd_launch(args: Any) -> int:
@@ -542,10 +527,10 @@ def cmd_launch(args: Any) -> int:
         except F18SilError as exc:
             print(f"f18-sil launch: {exc}", file=sys.stderr)
             return 2
-        return _report(setup, ending, wall, args, scen, intr)
+        return _report(setup, ending, wall, args, scen)
 
 
-def _report(setup: RunSetup, ending: Ending, wall: float, args: Any, scen: sc.Scenario, intr: Interrupts) -> int:
+def _report(setup: RunSetup, ending: Ending, wall: float, args: Any, scen: sc.Scenario) -> int:
     """After the run: the bag read back (its intact prefix, for an aborted run), metrics, status and figures
     written, the table printed; the exit code."""
     from f18_sil.bag import BagError, bag_metrics, read_bag
@@ -622,7 +607,7 @@ def _write_final(setup: RunSetup, status: dict[str, Any], metrics: dict[str, Any
               "closed", file=sys.stderr)
         return False
     finally:
-        _remove_work_dir(setup)
+        _remove_work_dir(setup.work_dir)
     return True
 
 
