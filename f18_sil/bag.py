@@ -33,6 +33,8 @@ import yaml
 
 from f18_sil.core.errors import F18SilError
 from f18_sil.core.metrics import compute_metrics
+from f18_sil import layout
+from f18_sil.core.schedule import Schedule
 
 BUILTIN = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32",
            "int64", "uint64", "string", "wstring"}
@@ -324,13 +326,8 @@ def find_mcap(bag: str | Path) -> Path:
 
 
 def array_rows(decoded: Any) -> np.ndarray:
-    """Rows of a labelled Float64MultiArray or a block (see f18_sil.ros.interfaces); a bad layout is a BagError."""
-    d = np.asarray(decoded.data, dtype=float)
-    dims = decoded.layout.dim
-    m = int(dims[-1].size) if dims else d.size
-    if m < 2 or d.size % m:
-        raise BagError(f"a Float64MultiArray of {d.size} values does not divide into rows of {m}")
-    return d.reshape(-1, m)
+    """Rows of a labelled Float64MultiArray or a block (:mod:`f18_sil.layout`); a bad layout is a BagError."""
+    return layout.array_rows(decoded, BagError)
 
 
 def checked_scan(bag: str | Path, namespace: str = "/f18") -> Scan:
@@ -430,16 +427,11 @@ def _contents(s: Scan, namespace: str) -> BagContents:
             raise BagError(f"{path}: TRUNCATED before the first command: nothing usable ({s.detail})", "CORRUPT")
     ks = S[:, 1].astype(int)
     X1r = np.array([R[k][2:5] if k in R else [np.nan] * 3 for k in ks])
-    # deflections held, as the plant applies them: delta at step k is the latest surface_cmd stamped at or before
-    # k - rates.command_delay_steps (trim before the first)
+    # deflections held, as the plant applies them (the schedule's delay line)
     surfaces.sort()
-    d = np.zeros((len(ks), 3))
-    j, cur = 0, np.zeros(3)
-    for i, k in enumerate(ks):
-        while j < len(surfaces) and surfaces[j][0] <= (k - delay) * dt_ns:
-            cur = np.array(surfaces[j][1])
-            j += 1
-        d[i] = cur
+    sched = Schedule(dt_ns * 1e-9, 1, 1, delay, int(ks[-1]))
+    d = sched.commands_in_force(np.array([t for t, _ in surfaces], dtype=np.int64),
+                                np.array([v for _, v in surfaces], dtype=float).reshape(len(surfaces), 3), ks, dt_ns)
     end = status[-1] if status else {"state": "UNKNOWN", "reason": "no run_status message"}
     end_state, reason = str(end.get("state")), str(end.get("reason", ""))
     rec_end = meta.get(END_RECORD, {})

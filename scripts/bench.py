@@ -37,7 +37,7 @@ CASE = "paper-fc1-turn"
 def _compiled_derivative_us(plant, x, n: int) -> float:
     import numba
 
-    import f18_sil.core.fast  # noqa: F401 - registers the eom functions with numba
+    import f18_sil.core.compiled  # noqa: F401 - registers the eom functions with numba
     from f18_sim.core import eom
 
     @numba.njit
@@ -56,7 +56,7 @@ def _compiled_derivative_us(plant, x, n: int) -> float:
 def core_rows(duration_s: float) -> list[dict]:
     from f18_sil.core import scenario as sc
     from f18_sil.core.closed_loop import simulate
-    from f18_sil.core.fast import kernel
+    from f18_sil.core.closed_loop import compiled_loop
     from f18_sim.core.eom import Plant
 
     rows = []
@@ -67,7 +67,7 @@ def core_rows(duration_s: float) -> list[dict]:
     us = timeit.timeit(lambda: plant.derivative_list(x, 0.01, 0.0, -0.01, 0.0), number=n) / n * 1e6
     us_fast = _compiled_derivative_us(plant, x, 1_000_000)
     t0 = time.perf_counter()
-    kernel()
+    compiled_loop()
     load_s = time.perf_counter() - t0
     for mode, engine in (("multirate", "fast"), ("multirate", "reference"), ("continuous", "reference")):
         walls = []

@@ -31,7 +31,7 @@ import os
 if os.environ.get("F18_TRACE_DIR"):
     import atexit, json, time
     from f18_sil.ros import nodes as N
-    from f18_sil.core import fast as F
+    from f18_inner_ctrl.core.stepper import InnerStepper
     from f18_outer_ctrl.core.stepper import OuterStepper
     import rclpy.publisher as P
     import rclpy.time_source as TS
@@ -58,7 +58,7 @@ if os.environ.get("F18_TRACE_DIR"):
                            (N.InnerNode, "_on_omega", "inner: omega_v_cmd callback"),
                            (N.ReferenceNode, "_on_clock", "reference: /clock callback"),
                            (OuterStepper, "update", "outer: law"),
-                           (F.FastInnerStepper, "update", "inner: law"),
+                           (InnerStepper, "update", "inner: law"),
                            (TS.TimeSource, "clock_callback", "sim-time TimeSource: /clock callback")):
         if hasattr(cls, name):
             wrap(cls, name, tag)

@@ -12,13 +12,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from f18_sil.core.errors import ParameterError, SingularInputMatrixError, out_of_range
-from f18_sim.core.eom import IP, IR, IV, Plant
+from f18_sim.core.errors import ParameterError, SingularInputMatrixError, out_of_range
+from f18_sim.core.eom import IP, IV, Plant, rates_rhs
 from f18_sim.core.params import F18Params
+from f18_sim.core.saturation import sat
 
 FloatArray = NDArray[np.float64]
 OMEGA_V_DOT_SOURCES = ("filter", "foh")
@@ -60,31 +62,15 @@ class InnerGains:
         return 1.1 * self.L_p
 
 
-def sat_vec(s: FloatArray, eps: float) -> FloatArray:
-    """sat(s/eps) component-wise. A nan stays nan (it is never turned into a hard-over)."""
-    return np.clip(s / eps, -1.0, 1.0)
+def homogeneity(y: float, l_gain: float, mu: float, eps: float) -> float:
+    """Eq. (33) for one axis, with sgn replaced by sat (simulation section): u_f = -l sat(y/eps) |y|^mu."""
+    return -l_gain * sat(y / eps) * math.pow(abs(y), mu)
 
 
-def signed_power(y: FloatArray, mu: FloatArray | float) -> FloatArray:
-    """|y|^mu component-wise, never complex or nan for a negative y (the sign is applied by the caller's sat).
-
-    libm ``pow`` per component, not numpy's ``**``: numpy dispatches float64 power to an AVX-512 routine where the
-    CPU has one, which differs from libm in the last bit for about 5% of inputs, so results would depend on the
-    machine (and the compiled fast path, which calls libm, could not reproduce them bit for bit)."""
-    y = np.asarray(y, dtype=float)
-    mu_b = np.broadcast_to(np.asarray(mu, dtype=float), y.shape)
-    return np.array([math.pow(abs(v), m) for v, m in zip(y.tolist(), mu_b.tolist())]).reshape(y.shape)
-
-
-def homogeneity_law(y: FloatArray, gains: InnerGains) -> FloatArray:
-    """Eq. (33) with sgn replaced by sat (simulation section): u_f = -l sat(y/eps) |y|^mu."""
-    return -np.asarray(gains.l) * sat_vec(y, gains.eps) * signed_power(y, np.asarray(gains.mu))
-
-
-def super_twisting(s2: FloatArray, eta: FloatArray, gains: InnerGains) -> tuple[FloatArray, FloatArray]:
-    """Eqs. (38)-(39): (u_r, eta_dot)."""
-    sw = sat_vec(s2, gains.eps)
-    return -gains.p1 * np.sqrt(np.abs(s2)) * sw + eta, -gains.p2 * sw
+def super_twisting(s2: float, eta: float, p1: float, p2: float, eps: float) -> tuple[float, float]:
+    """Eqs. (38), (39) for one axis: (u_r, eta_dot)."""
+    sw = sat(s2 / eps)
+    return -p1 * math.sqrt(abs(s2)) * sw + eta, -p2 * sw
 
 
 #: Where the default surface limits come from.
@@ -154,61 +140,177 @@ def limit_command(cmd: float, prev: float, lo: float, hi: float, max_step: float
     return v
 
 
+class InnerConstants(NamedTuple):
+    """What the inner step functions take besides the state (:meth:`InnerStepper.constants` builds it)."""
+
+    l: tuple  # Eq. (33) gains, per axis
+    mu: tuple  # Eq. (33) exponents
+    p1: float  # Eq. (38)
+    p2: float  # Eq. (39)
+    eps: float  # the boundary layer of sat
+    B0_inv: np.ndarray  # B_omega*^-1 at V0 (3, 3)
+    V0_ft_s: float
+    c_nominal: tuple  # the nominal plant's coefficients (f_omega*, when f_omega_nominal)
+    f_omega_nominal: bool
+    foh: bool  # the rate transition: first-order hold (True) or the Eq. (43) filter
+    tau_s: float  # Eq. (43)
+    alpha_filter: float  # Eq. (43) discretised exactly over dt_s: 1 - exp(-dt_s / tau_s)
+    dt_s: float  # the inner period
+    dt_outer_s: float
+    lag_alpha: float  # the actuator lag over dt_s, 1 - exp(-dt_s / lag_s) (0: none)
+    limits_on: bool
+    anti_windup: bool
+    lo: tuple  # position limits about trim [rad]
+    hi: tuple
+    max_step: tuple  # rate limits [rad per inner period]
+
+
+class InnerState(NamedTuple):
+    """The inner loop's memory, arrays of 3 (one per axis p, q, r or surface a, r, e) changed in place."""
+
+    omega_v: np.ndarray  # the latest outer sample
+    omega_v_prev: np.ndarray  # the one before (first-order hold)
+    slope: np.ndarray  # (omega_v - omega_v_prev) / T_o
+    z_filter: np.ndarray  # Eq. (43) filter state
+    xi: np.ndarray  # Eq. (36)
+    eta: np.ndarray  # Eq. (39)
+    delta: np.ndarray  # the last command sent [rad] (trim at the start)
+    limited: np.ndarray  # which surfaces the limits changed in the last update (bool)
+    clock: np.ndarray  # (t of the latest outer sample [s], 1.0 once there is one)
+    work: np.ndarray  # (5, 3) of the last update: omega_v and omega_v_dot as commanded, delta of the law, xi', eta'
+
+
+def inner_state() -> InnerState:
+    """The inner loop's memory at the start: every array zero (the commands at trim)."""
+    return InnerState(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3),
+                      np.zeros(3, dtype=np.bool_), np.zeros(2), np.zeros((5, 3)))
+
+
+def inner_law(x, w_cmd, w_dot, xi, eta, K: InnerConstants, delta, xi_dot, eta_dot) -> None:  # type: ignore[no-untyped-def]
+    """Eqs. (30), (31), (33), (36), (38), (39) at state ``x`` for the commanded rates ``w_cmd`` and their derivative
+    ``w_dot``: the deflections into ``delta``, the memory's derivatives into ``xi_dot``, ``eta_dot``."""
+    if K.f_omega_nominal:
+        f_om = rates_rhs(x, 0.0, 0.0, 0.0, K.c_nominal)
+    else:
+        f_om = (0.0, 0.0, 0.0)  # ERRATA E9: the paper sets the nominal f_omega* to zero
+    v = np.empty(3)
+    for i in range(3):
+        y = x[IP + i] - w_cmd[i]
+        u_f = homogeneity(y, K.l[i], K.mu[i], K.eps)  # Eq. (33)
+        s2 = y + xi[i]  # Eq. (36)
+        u_r, eta_dot[i] = super_twisting(s2, eta[i], K.p1, K.p2, K.eps)  # Eqs. (38), (39)
+        xi_dot[i] = -u_f
+        f3 = f_om[i] - w_dot[i]  # Eq. (30)
+        v[i] = -f3 + u_f + u_r
+    k = K.V0_ft_s / x[IV]
+    Binv = K.B0_inv * (k * k)  # B_omega* = (V/V0)^2 B0 (Eq. 5)
+    d = Binv @ v  # Eq. (31)
+    for i in range(3):
+        delta[i] = d[i]
+
+
+def on_outer_sample(S: InnerState, K: InnerConstants, omega_v, t_s: float) -> None:  # type: ignore[no-untyped-def]
+    """A new outer sample omega_v(t_s): the rate transition's memory."""
+    for i in range(3):
+        S.omega_v_prev[i] = S.omega_v[i] if S.clock[1] > 0.0 else omega_v[i]
+        S.omega_v[i] = omega_v[i]
+        S.slope[i] = (S.omega_v[i] - S.omega_v_prev[i]) / K.dt_outer_s
+    S.clock[0] = t_s
+    S.clock[1] = 1.0
+
+
+def rate_transition(S: InnerState, K: InnerConstants, t_s: float, w_cmd, w_dot) -> None:  # type: ignore[no-untyped-def]
+    """The 50 Hz -> 500 Hz rate transition at inner time ``t_s``: the commanded rates and their derivative.
+
+    ``filter`` (paper): omega_v held between outer samples and differentiated by Eq. (43), discretised exactly.
+    ``foh`` (ERRATA E14): omega_v ramped from the previous outer sample to the latest over one outer period, the
+    ramp's slope fed forward; it costs one outer period of delay."""
+    for i in range(3):
+        if K.foh:
+            w_cmd[i] = S.omega_v_prev[i] + S.slope[i] * (t_s - S.clock[0])
+            w_dot[i] = S.slope[i]
+        else:
+            w_cmd[i] = S.omega_v[i]
+            w_dot[i] = (S.omega_v[i] - S.z_filter[i]) / K.tau_s  # Eq. (43)
+            S.z_filter[i] = S.z_filter[i] + K.alpha_filter * (S.omega_v[i] - S.z_filter[i])
+
+
+def actuate(S: InnerState, K: InnerConstants, delta, eta_dot) -> None:  # type: ignore[no-untyped-def]
+    """The command ``delta`` of the law as sent: the actuator's first-order lag (exact for the held command), then
+    the rate and position limits (:func:`limit_command`) with anti-windup: eta of an axis is held (its ``eta_dot``
+    zeroed) while a surface acting on it is limited (stabilator: q; aileron or rudder: p and r)."""
+    if K.lag_alpha > 0.0:
+        for i in range(3):
+            delta[i] = S.delta[i] + K.lag_alpha * (delta[i] - S.delta[i])
+    if K.limits_on:
+        for i in range(3):
+            v = limit_command(delta[i], S.delta[i], K.lo[i], K.hi[i], K.max_step[i])
+            S.limited[i] = v != delta[i]
+            delta[i] = v
+        if K.anti_windup:
+            if S.limited[0] or S.limited[1]:
+                eta_dot[0] = 0.0
+                eta_dot[2] = 0.0
+            if S.limited[2]:
+                eta_dot[1] = 0.0
+
+
+def inner_update(S: InnerState, K: InnerConstants, x, t_s: float) -> None:  # type: ignore[no-untyped-def]
+    """One inner period at ``t_s``: the rate transition, the law, xi and eta by forward Euler over ``K.dt_s``, the
+    actuator; the command sent is ``S.delta`` afterwards."""
+    w_cmd, w_dot, delta, xi_dot, eta_dot = S.work[0], S.work[1], S.work[2], S.work[3], S.work[4]
+    rate_transition(S, K, t_s, w_cmd, w_dot)
+    inner_law(x, w_cmd, w_dot, S.xi, S.eta, K, delta, xi_dot, eta_dot)
+    for i in range(3):
+        S.xi[i] = S.xi[i] + K.dt_s * xi_dot[i]
+    actuate(S, K, delta, eta_dot)
+    for i in range(3):
+        S.eta[i] = S.eta[i] + K.dt_s * eta_dot[i]
+        S.delta[i] = delta[i]
+
+
 @dataclass(frozen=True)
 class InnerOutput:
     delta_rad: FloatArray  # (delta_a, delta_r, delta_e), perturbation from trim
     xi_dot: FloatArray
     eta_dot: FloatArray
-    s2: FloatArray
-    y: FloatArray
+
+
+def nominal_B0(nominal: F18Params) -> FloatArray:
+    """B_omega* at V0 of the nominal parameter set (Eq. 5); SingularInputMatrixError when it cannot be inverted."""
+    p = nominal
+    B0 = np.array([[p.l_delta_a, p.l_delta_r, 0.0], [0.0, 0.0, p.m_delta_e], [p.n_delta_a, p.n_delta_r, 0.0]])
+    c = np.linalg.cond(B0)
+    if not c < 1e10:
+        raise SingularInputMatrixError(f"B_omega* condition number {c:.3g} >= 1e10")
+    return B0
+
+
+def inner_constants(nominal: F18Params, gains: InnerGains, dt_s: float, dt_outer_s: float,
+                    limits: SurfaceLimits = SurfaceLimits(), delta_e_trim_rad: float = 0.0) -> InnerConstants:
+    """The constants of the inner step functions for the nominal rotational model, the gains, the periods and the
+    surface limits."""
+    lo, hi, step = limits.bounds(delta_e_trim_rad, dt_s)
+    g = gains
+    return InnerConstants(
+        tuple(float(v) for v in g.l), tuple(float(v) for v in g.mu), g.p1, g.p2, float(g.eps),
+        np.linalg.inv(nominal_B0(nominal)), float(nominal.V0_ft_s), Plant(nominal).coefficients,
+        bool(g.f_omega_nominal), g.omega_v_dot_source == "foh", float(g.tau_s), 1.0 - math.exp(-dt_s / g.tau_s),
+        float(dt_s), float(dt_outer_s), 1.0 - math.exp(-dt_s / limits.lag_s) if limits.lag_s > 0.0 else 0.0,
+        bool(limits.enabled), bool(limits.anti_windup), lo, hi, step)
 
 
 class InnerController:
-    """Eq. (31) on the nominal rotational model (a separate, nominal parameter set)."""
+    """Eq. (31) on the nominal rotational model (:func:`inner_law`), memory passed in: the continuous mode's law."""
 
     def __init__(self, nominal: F18Params, gains: InnerGains = InnerGains()) -> None:
         self.gains = gains
         self.nominal = nominal
-        self._plant_nom = Plant(nominal)  # only its f_omega is used, for the optional nominal f_omega*
-        p = nominal
-        self._B0 = np.array([[p.l_delta_a, p.l_delta_r, 0.0], [0.0, 0.0, p.m_delta_e],
-                             [p.n_delta_a, p.n_delta_r, 0.0]])
-        self._B0_inv = np.linalg.inv(self._B0)
-        c = np.linalg.cond(self._B0)
-        if not c < 1e10:
-            raise SingularInputMatrixError(f"B_omega* condition number {c:.3g} >= 1e10")
-
-    def B_omega_inv(self, V_ft_s: float) -> FloatArray:
-        """B_omega*^-1 at speed V: B_omega* = (V/V0)^2 B0 (Eq. 5)."""
-        k = self.nominal.V0_ft_s / V_ft_s
-        return self._B0_inv * (k * k)
+        self.constants = inner_constants(nominal, gains, 1.0, 1.0, SurfaceLimits(enabled=False))
 
     def law(self, x: FloatArray, omega_v: FloatArray, omega_v_dot: FloatArray, xi: FloatArray, eta: FloatArray
             ) -> InnerOutput:
-        g = self.gains
-        y = np.asarray(x[IP:IR + 1]) - omega_v
-        u_f = homogeneity_law(y, g)  # Eq. (33)
-        s2 = y + xi  # Eq. (36)
-        u_r, eta_dot = super_twisting(s2, eta, g)  # Eqs. (38), (39)
-        if g.f_omega_nominal:
-            f_om = np.array(self._plant_nom.rates_derivative(x, 0.0, 0.0, 0.0))
-        else:
-            f_om = np.zeros(3)  # ERRATA E9: the paper sets the nominal f_omega* to zero
-        f3 = f_om - omega_v_dot  # Eq. (30)
-        delta = self.B_omega_inv(x[IV]) @ (-f3 + u_f + u_r)  # Eq. (31)
-        return InnerOutput(delta, -u_f, eta_dot, s2, y)
-
-
-class DerivativeFilter:
-    """Eq. (43), H(s) = s/(tau s + 1), as z' = (u - z)/tau, output (u - z)/tau; discretised exactly for a
-    zero-order-held input over a period ``dt_s``."""
-
-    def __init__(self, tau_s: float, dt_s: float) -> None:
-        self.tau_s = tau_s
-        self.alpha = 1.0 - math.exp(-dt_s / tau_s)
-
-    def output(self, u: FloatArray, z: FloatArray) -> FloatArray:
-        return (u - z) / self.tau_s
-
-    def next_state(self, u: FloatArray, z: FloatArray) -> FloatArray:
-        return z + self.alpha * (u - z)
+        delta, xi_dot, eta_dot = np.empty(3), np.empty(3), np.empty(3)
+        inner_law(np.asarray(x, dtype=float), np.asarray(omega_v, dtype=float), np.asarray(omega_v_dot, dtype=float),
+                  np.asarray(xi, dtype=float), np.asarray(eta, dtype=float), self.constants, delta, xi_dot, eta_dot)
+        return InnerOutput(delta, xi_dot, eta_dot)

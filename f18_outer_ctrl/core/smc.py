@@ -9,15 +9,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from f18_outer_ctrl.core._design_model_generated import design_terms
 from f18_refgen.core.reference import Reference
-from f18_sil.core.errors import ParameterError, SingularInputMatrixError, out_of_range
-from f18_sim.core.eom import IALPHA, IBETA, ICHI, IGAMMA, IMU, IT, IV, IX, IZ
+from f18_sim.core.errors import ParameterError, SingularInputMatrixError, out_of_range
+from f18_sim.core.eom import IALPHA, IBETA, ICHI, IGAMMA, IMU, IT, IV, IX
 from f18_sim.core.params import F18Params
+from f18_sim.core.saturation import sat
 
 FloatArray = NDArray[np.float64]
 MAX_CONDITION_B_S = 1e10
@@ -57,15 +59,6 @@ class OuterGains:
         return self.K2 + self.K1 / min(self.eps)
 
 
-def sat(s: float, eps: float) -> float:
-    """sat(s/eps): s/eps inside the boundary layer, sign(s) outside (paper, simulation section). A nan stays nan
-    (never the -1 that a chain of comparisons would give: a hard-over); +-inf gives +-1."""
-    v = s / eps
-    if v != v:
-        return v
-    return v if -1.0 < v < 1.0 else (1.0 if v > 0.0 else -1.0)
-
-
 class DesignModel:
     """The nominal design model (no surface forces) evaluated through the generated exact Lie derivatives."""
 
@@ -81,6 +74,85 @@ class DesignModel:
         return (np.array(t[0:3]), np.array(t[3:6]), np.array(t[6:18]).reshape(3, 4), t[18], np.array(t[19:23]))
 
 
+class OuterConstants(NamedTuple):
+    """What :func:`outer_law` and :func:`outer_update` take besides the state: the design model's parameters
+    (:attr:`DesignModel.prm`), the gains of Eqs. (12), (21) and the outer period."""
+
+    design: tuple
+    k_v0: float
+    k_v1: float
+    k_v2: float
+    k_b0: float
+    K1: float
+    K2: float
+    eps: tuple
+    anti_windup: bool
+    dt_s: float
+
+
+def outer_law(x, R, integrals, a_meas, use_meas: bool, K: OuterConstants, s1, f_s, B_s, u_c,  # type: ignore[no-untyped-def]
+              integrand) -> float:
+    """Eqs. (12), (13), (21) at state ``x`` and reference rows ``R`` (X1r, X1r', X1r'', X1r'''), into s1, f_s,
+    B_s, u_c = (T_dot, omega_v) and integrand = d/dt of ``integrals`` (X1 - X1r, beta). ``a_meas`` is the X1'' of
+    s1 when ``use_meas`` (ERRATA E12), else the design model's. Returns cond(B_s); u_c is left untouched when B_s
+    is singular (not finite, or cond >= :data:`MAX_CONDITION_B_S`)."""
+    t = design_terms(x[IV], x[ICHI], x[IGAMMA], x[IMU], x[IALPHA], x[IBETA], x[IT], K.design)
+    V, chi, gam = x[IV], x[ICHI], x[IGAMMA]
+    v_ned = (V * math.cos(chi) * math.cos(gam), V * math.sin(chi) * math.cos(gam), -V * math.sin(gam))
+    beta = x[IBETA]
+    for i in range(3):
+        a = a_meas[i] if use_meas else t[i]
+        e0 = x[IX + i] - R[0, i]
+        e1 = v_ned[i] - R[1, i]
+        e2 = a - R[2, i]
+        s1[i] = e2 + K.k_v2 * e1 + K.k_v1 * e0 + K.k_v0 * integrals[i]  # Eq. (12)
+        # Eq. (13): f_s (the printed version drops the error signs; these are d/dt of Eq. 12)
+        f_s[i] = t[3 + i] - R[3, i] + K.k_v2 * e2 + K.k_v1 * e1 + K.k_v0 * e0
+        integrand[i] = e0
+        for j in range(4):
+            B_s[i, j] = t[6 + 4 * i + j]
+    s1[3] = beta + K.k_b0 * integrals[3]
+    f_s[3] = t[18] + K.k_b0 * beta
+    integrand[3] = beta
+    for j in range(4):
+        B_s[3, j] = t[19 + j]
+    for i in range(4):
+        for j in range(4):
+            if not math.isfinite(B_s[i, j]):
+                return math.nan
+    cond = np.linalg.cond(B_s)
+    if not cond < MAX_CONDITION_B_S:
+        return cond
+    rhs = np.empty(4)
+    for i in range(4):
+        rhs[i] = -f_s[i] - K.K2 * s1[i] - K.K1 * sat(s1[i] / K.eps[i])
+    sol = np.linalg.solve(B_s, rhs)  # Eq. (21)
+    for i in range(4):
+        u_c[i] = sol[i]
+    return cond
+
+
+def outer_update(x, R, a_meas, use_meas: bool, K: OuterConstants, integrals, s1, f_s, B_s, u_c,  # type: ignore[no-untyped-def]
+                 integrand) -> float:
+    """The outer law at its period: :func:`outer_law`, then the integrals of Eq. (12) by forward Euler over
+    ``K.dt_s`` (with ``anti_windup``: a channel integrates only inside its boundary layer |s1_i| < eps_i). Returns
+    cond(B_s); nothing is integrated when B_s is singular."""
+    cond = outer_law(x, R, integrals, a_meas, use_meas, K, s1, f_s, B_s, u_c, integrand)
+    if not cond < MAX_CONDITION_B_S:
+        return cond
+    for i in range(4):
+        if K.anti_windup and not abs(s1[i]) < K.eps[i]:
+            integrand[i] = 0.0
+        integrals[i] = integrals[i] + K.dt_s * integrand[i]
+    return cond
+
+
+def singular_message(cond: float, x) -> str:  # type: ignore[no-untyped-def]
+    """Why the outer law could not be inverted at ``x``."""
+    return (f"B_s condition number {cond:.3g} >= {MAX_CONDITION_B_S:g} at gamma = {math.degrees(x[IGAMMA]):.2f} "
+            f"deg, alpha = {x[IALPHA]:.4f} rad (condition (14) of the paper)")
+
+
 @dataclass(frozen=True)
 class OuterOutput:
     u_c: FloatArray  # (T_dot lbf/s, p_v, q_v, r_v rad/s)
@@ -90,42 +162,27 @@ class OuterOutput:
 
 
 class OuterController:
-    """Eq. (21): u_c = B_s*^-1 (-f_s* - K2 s1 - K1 sat(s1/eps)). Memory (the integrals of Eq. 12) is explicit:
-    the caller owns it and passes it in; :meth:`law` returns its derivative."""
+    """Eq. (21): u_c = B_s*^-1 (-f_s* - K2 s1 - K1 sat(s1/eps)) (:func:`outer_law`). Memory (the integrals of
+    Eq. 12) is explicit: the caller owns it and passes it in; :meth:`law` returns its derivative."""
 
-    def __init__(self, nominal: F18Params, gains: OuterGains = OuterGains()) -> None:
+    def __init__(self, nominal: F18Params, gains: OuterGains = OuterGains(), dt_s: float = 0.0) -> None:
         self.model = DesignModel(nominal)
         self.gains = gains
+        g = gains
+        self.constants = OuterConstants(self.model.prm, g.k_v0, g.k_v1, g.k_v2, g.k_b0, g.K1, g.K2,
+                                        tuple(float(e) for e in g.eps), bool(g.anti_windup), float(dt_s))
 
     def law(self, x: FloatArray, ref: Reference, integrals: FloatArray,
             accel_ned: FloatArray | None = None) -> OuterOutput:
         """``integrals`` = (int (X1 - X1r) dt [ft s], int beta dt [rad s]); ``accel_ned`` is the X1'' used in s1
         and f_s (ERRATA E12); ``None`` takes the design model's."""
-        g = self.gains
-        a_nom, jerk_drift, B_jerk, beta_drift, B_beta = self.model.terms(x)
-        a = a_nom if accel_ned is None else accel_ned
-        V, chi, gam = x[IV], x[ICHI], x[IGAMMA]
-        v_ned = np.array([V * math.cos(chi) * math.cos(gam), V * math.sin(chi) * math.cos(gam), -V * math.sin(gam)])
-        e0 = np.asarray(x[IX:IZ + 1]) - ref.X1r
-        e1 = v_ned - ref.X1r_d
-        e2 = a - ref.X1r_dd
-        beta = x[IBETA]
-        # Eq. (12)
-        s1 = np.empty(4)
-        s1[:3] = e2 + g.k_v2 * e1 + g.k_v1 * e0 + g.k_v0 * integrals[:3]
-        s1[3] = beta + g.k_b0 * integrals[3]
-        # Eq. (13): f_s (the printed version drops the error signs; these are d/dt of Eq. 12)
-        f_s = np.empty(4)
-        f_s[:3] = jerk_drift - ref.X1r_ddd + g.k_v2 * e2 + g.k_v1 * e1 + g.k_v0 * e0
-        f_s[3] = beta_drift + g.k_b0 * beta
-        B_s = np.vstack([B_jerk, B_beta])
-        cond = float(np.linalg.cond(B_s))
+        R = np.array([ref.X1r, ref.X1r_d, ref.X1r_dd, ref.X1r_ddd], dtype=float)
+        x = np.asarray(x, dtype=float)
+        use = accel_ned is not None
+        a = np.asarray(accel_ned, dtype=float) if use else np.zeros(3)
+        s1, f_s, integrand, B_s, u_c = np.zeros(4), np.empty(4), np.empty(4), np.empty((4, 4)), np.zeros(4)
+        cond = outer_law(x, R, np.asarray(integrals, dtype=float), a, use, self.constants, s1, f_s, B_s, u_c,
+                         integrand)
         if not cond < MAX_CONDITION_B_S:
-            raise SingularInputMatrixError(f"B_s condition number {cond:.3g} >= {MAX_CONDITION_B_S:g} at "
-                                           f"gamma = {math.degrees(gam):.2f} deg, alpha = {x[IALPHA]:.4f} rad "
-                                           "(condition (14) of the paper)")
-        sw = np.array([sat(s1[i], g.eps[i]) for i in range(4)])
-        # Eq. (21)
-        u_c = np.linalg.solve(B_s, -f_s - g.K2 * s1 - g.K1 * sw)
-        integrand = np.array([e0[0], e0[1], e0[2], beta])
-        return OuterOutput(u_c, s1, integrand, cond)
+            raise SingularInputMatrixError(singular_message(cond, x))
+        return OuterOutput(u_c, s1, integrand, float(cond))

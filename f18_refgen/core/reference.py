@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from f18_sil.core.errors import ScenarioError, out_of_range
+from f18_sim.core.errors import ScenarioError, out_of_range
 
 FloatArray = NDArray[np.float64]
 N_REF_STATES = 12
@@ -98,6 +98,97 @@ class Reference:
     V_chi_gamma_r: FloatArray
 
 
+def reference_derivative(t_s: float, r, seg: int, segs, lam, out) -> None:  # type: ignore[no-untyped-def]
+    """d/dt of the reference state into ``out``: the Eq. (44) filters on command segment ``seg`` and Eq. (1).
+
+    ``segs`` rows: (t_start, V*, chi*, chi rate, gamma*) (:meth:`ReferenceGenerator.arrays`); ``lam`` rows:
+    (l^3, 3 l^2, 3 l) of (V, chi, gamma), so that y''' = l^3 (u - y) - 3 l^2 y' - 3 l y''."""
+    u0 = segs[seg, 1]
+    u1 = segs[seg, 2] + segs[seg, 3] * (t_s - segs[seg, 0])
+    u2 = segs[seg, 4]
+    for i in range(3):
+        u = u0 if i == 0 else (u1 if i == 1 else u2)
+        y, yd, ydd = r[3 * i], r[3 * i + 1], r[3 * i + 2]
+        out[3 * i] = yd
+        out[3 * i + 1] = ydd
+        out[3 * i + 2] = lam[i, 0] * (u - y) - lam[i, 1] * yd - lam[i, 2] * ydd  # Eq. (44)
+    V, chi, gam = r[0], r[3], r[6]
+    cg = math.cos(gam)
+    out[9] = V * math.cos(chi) * cg  # Eq. (1)
+    out[10] = V * math.sin(chi) * cg
+    out[11] = -V * math.sin(gam)
+
+
+def segment_at(t_s: float, seg_starts) -> int:  # type: ignore[no-untyped-def]
+    """The command segment in force at ``t_s`` (right-continuous)."""
+    seg = 0
+    for j in range(seg_starts.shape[0]):
+        if t_s >= seg_starts[j]:
+            seg = j
+    return seg
+
+
+def reference_step(t_s: float, r, segs, lam, dt: float) -> None:  # type: ignore[no-untyped-def]
+    """The reference state ``r`` at t_s advanced in place by one RK4 step of ``dt``, on the command segment of the
+    step's midpoint (a step never straddles a command jump)."""
+    seg = segment_at(t_s + 0.5 * dt, segs[:, 0])
+    k1, k2, k3, k4, s = np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(12)
+    reference_derivative(t_s, r, seg, segs, lam, k1)
+    for i in range(12):
+        s[i] = r[i] + (0.5 * dt) * k1[i]
+    reference_derivative(t_s + 0.5 * dt, s, seg, segs, lam, k2)
+    for i in range(12):
+        s[i] = r[i] + (0.5 * dt) * k2[i]
+    reference_derivative(t_s + 0.5 * dt, s, seg, segs, lam, k3)
+    for i in range(12):
+        s[i] = r[i] + dt * k3[i]
+    reference_derivative(t_s + dt, s, seg, segs, lam, k4)
+    for i in range(12):
+        r[i] = r[i] + (dt / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+def reference_outputs(r, out) -> None:  # type: ignore[no-untyped-def]
+    """X1r, X1r', X1r'', X1r''' into the rows of ``out`` (4, 3) (ERRATA E5). With X1r' = V e(chi, gamma) (Eq. 1):
+    X1r'' = V' e + V e' and X1r''' = V'' e + 2 V' e' + V e'', exact from the filter states (y, y', y'')."""
+    V, Vd, Vdd, chi, cd, cdd, gam, gd, gdd = r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8]
+    sc, cc, sg, cg = math.sin(chi), math.cos(chi), math.sin(gam), math.cos(gam)
+    e = (cc * cg, sc * cg, -sg)
+    e_c = (-sc * cg, cc * cg, 0.0)  # de/dchi
+    e_g = (-cc * sg, -sc * sg, -cg)  # de/dgamma
+    e_cc = (-cc * cg, -sc * cg, 0.0)
+    e_cg = (sc * sg, -cc * sg, 0.0)
+    e_gg = (-cc * cg, -sc * cg, sg)
+    for i in range(3):
+        e_d = e_c[i] * cd + e_g[i] * gd
+        e_dd = (e_cc[i] * (cd * cd) + 2.0 * e_cg[i] * cd * gd + e_gg[i] * (gd * gd) + e_c[i] * cdd
+                + e_g[i] * gdd)
+        out[0, i] = r[9 + i]
+        out[1, i] = V * e[i]
+        out[2, i] = Vd * e[i] + V * e_d
+        out[3, i] = Vdd * e[i] + 2.0 * Vd * e_d + V * e_dd
+
+
+#: columns of a reference row (the bag's ``reference`` block): t_s, k, X1r, X1r', X1r'', X1r''', V_r, chi_r, gamma_r
+N_ROW_COLUMNS = 17
+
+
+def reference_rows(r, k0: int, dt: float, segs, lam, rows) -> None:  # type: ignore[no-untyped-def]
+    """Rows k0 .. k0 + len(rows) - 1 of the reference into ``rows``, advancing the state ``r`` (at step k0 on
+    entry) to the step after the last row."""
+    R = np.empty((4, 3))
+    for j in range(rows.shape[0]):
+        k = k0 + j
+        t = k * dt
+        reference_outputs(r, R)
+        rows[j, 0] = t
+        rows[j, 1] = k
+        for a in range(4):
+            for i in range(3):
+                rows[j, 2 + 3 * a + i] = R[a, i]
+        rows[j, 14], rows[j, 15], rows[j, 16] = r[0], r[3], r[6]
+        reference_step(t, r, segs, lam, dt)
+
+
 class ReferenceGenerator:
     """Eq. (44) filters with poles at -lambda (paper: 0.2 1/s for each of V, chi, gamma) and Eq. (1)."""
 
@@ -108,41 +199,30 @@ class ReferenceGenerator:
                 raise ScenarioError(out_of_range(f"reference.{n}_per_s", lam, "> 0 (a stable filter)"))
         self.profile = profile
         self.lambdas = tuple(float(v) for v in lambdas_per_s)
+        self.segs, self.lam = self.arrays()
+
+    def arrays(self) -> tuple[FloatArray, FloatArray]:
+        """The command segments (t_start, V*, chi*, chi rate, gamma*) and the filter constants (l^3, 3 l^2, 3 l),
+        as the step functions take them."""
+        segs = np.array([[s.t_start_s, s.V_ft_s, s.chi_rad, s.chi_rate_rad_s, s.gamma_rad]
+                         for s in self.profile.segments])
+        lam = np.array([[v ** 3, 3.0 * v ** 2, 3.0 * v] for v in self.lambdas])
+        return segs, lam
 
     def initial_state(self, X1_0: Sequence[float]) -> FloatArray:
         """Filters at rest on the first command; X1r(0) = X1(0)."""
         V, chi, gam = self.profile.value(0.0, 0)
         return np.array([V, 0.0, 0.0, chi, 0.0, 0.0, gam, 0.0, 0.0, X1_0[0], X1_0[1], X1_0[2]])
 
-    def _jerks(self, t_s: float, r: FloatArray | list[float], segment: int | None) -> tuple[float, float, float]:
-        """Third derivatives from (s + l)^3 y = l^3 u: y''' = l^3 (u - y) - 3 l^2 y' - 3 l y''."""
-        u = self.profile.value(t_s, segment)
-        out = []
-        for i, lam in enumerate(self.lambdas):
-            y, yd, ydd = r[3 * i], r[3 * i + 1], r[3 * i + 2]
-            out.append(lam ** 3 * (u[i] - y) - 3.0 * lam ** 2 * yd - 3.0 * lam * ydd)
-        return out[0], out[1], out[2]
+    def derivative(self, t_s: float, r: FloatArray, segment: int | None = None) -> FloatArray:
+        """d/dt of the reference state (on the segment in force at t_s unless one is given)."""
+        out = np.empty(N_REF_STATES)
+        seg = self.profile.segment_index(t_s) if segment is None else segment
+        reference_derivative(t_s, np.asarray(r, dtype=float), seg, self.segs, self.lam, out)
+        return out
 
-    def derivative_list(self, t_s: float, r: FloatArray | list[float], segment: int | None = None) -> list[float]:
-        """d/dt of the reference state."""
-        jV, jc, jg = self._jerks(t_s, r, segment)
-        V, chi, gam = r[0], r[3], r[6]
-        cg = math.cos(gam)
-        return [r[1], r[2], jV, r[4], r[5], jc, r[7], r[8], jg,
-                V * math.cos(chi) * cg, V * math.sin(chi) * cg, -V * math.sin(gam)]  # Eq. (1)
-
-    def outputs(self, r: FloatArray | list[float]) -> Reference:
-        """X1r and its first three derivatives (ERRATA E5). With X1r' = V e(chi, gamma) (Eq. 1):
-        X1r'' = V' e + V e' and X1r''' = V'' e + 2 V' e' + V e'', exact from the filter states (y, y', y'')."""
-        V, Vd, Vdd, chi, cd, cdd, gam, gd, gdd = (float(v) for v in r[:9])
-        sc, cc, sg, cg = math.sin(chi), math.cos(chi), math.sin(gam), math.cos(gam)
-        e = np.array([cc * cg, sc * cg, -sg])
-        e_c = np.array([-sc * cg, cc * cg, 0.0])  # de/dchi
-        e_g = np.array([-cc * sg, -sc * sg, -cg])  # de/dgamma
-        e_cc = np.array([-cc * cg, -sc * cg, 0.0])
-        e_cg = np.array([sc * sg, -cc * sg, 0.0])
-        e_gg = np.array([-cc * cg, -sc * cg, sg])
-        e_d = e_c * cd + e_g * gd
-        e_dd = e_cc * (cd * cd) + 2.0 * e_cg * cd * gd + e_gg * (gd * gd) + e_c * cdd + e_g * gdd
-        return Reference(np.array(r[9:12], dtype=float), V * e, Vd * e + V * e_d,
-                         Vdd * e + 2.0 * Vd * e_d + V * e_dd, np.array([V, chi, gam]))
+    def outputs(self, r: FloatArray) -> Reference:
+        """X1r and its first three derivatives (:func:`reference_outputs`)."""
+        R = np.empty((4, 3))
+        reference_outputs(r, R)
+        return Reference(R[0], R[1], R[2], R[3], np.array([r[0], r[3], r[6]], dtype=float))

@@ -71,9 +71,9 @@ _WORKER: dict[str, Any] = {}
 
 def _init_worker(base: ClosedLoopConfig, is_turn: bool, seed: int, names: tuple[str, ...],
                  factor_range: tuple[float, float]) -> None:
-    from f18_sil.core.fast import kernel
+    from f18_sil.core.closed_loop import compiled_loop
 
-    kernel()  # load the compiled kernel once per worker (from the cache the parent filled)
+    compiled_loop()  # load the compiled loop once per worker (from the cache the parent filled)
     _WORKER.update(base=base, is_turn=is_turn, seed=seed, names=names, factor_range=factor_range)
 
 
@@ -85,14 +85,14 @@ def _work(index: int) -> dict[str, Any]:
 def run_campaign(base: ClosedLoopConfig, is_turn: bool, spec: CampaignSpec, default_names: tuple[str, ...],
                  progress: Any = None) -> dict[str, Any]:
     """All runs of ``spec``; returns {"runs": [...] in index order, "summary": {...}}."""
-    from f18_sil.core.fast import kernel
+    from f18_sil.core.closed_loop import compiled_loop
 
     names = tuple(spec.coefficients) or tuple(default_names)
     if not names:
         raise ScenarioError("campaign: no coefficients to perturb (uncertainty.coefficients is empty)")
     workers = spec.workers or (os.cpu_count() or 1)
     t0 = time.perf_counter()
-    kernel()  # compile (or load) in the parent first, so that the workers only load the cache
+    compiled_loop()  # compile (or load) in the parent first, so that the workers only load the cache
     t_compile = time.perf_counter() - t0
     results: list[dict[str, Any]] = []
     t1 = time.perf_counter()

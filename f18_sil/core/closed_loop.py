@@ -18,24 +18,28 @@ the envelope of the linear aerodynamics), with the step and the quantity named.
 
 from __future__ import annotations
 
-import collections
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from f18_inner_ctrl.core.inner import InnerController, InnerGains, SurfaceLimits
-from f18_inner_ctrl.core.inner import limit_command
+from f18_inner_ctrl.core.inner import (InnerConstants, InnerController, InnerGains, SurfaceLimits, inner_constants,
+                                       limit_command)
 from f18_inner_ctrl.core.stepper import InnerStepper
-from f18_outer_ctrl.core.smc import OuterController, OuterGains
+from f18_outer_ctrl.core.smc import OuterController, OuterGains, singular_message
 from f18_outer_ctrl.core.stepper import OuterStepper
 from f18_refgen.core.reference import CommandProfile, ReferenceGenerator
 from f18_refgen.core.stepper import ReferenceStepper
 from f18_sil.core.errors import DivergenceError, F18SilError, ParameterError, out_of_range
-from f18_sim.core.eom import IALPHA, IBETA, IGAMMA, IP, IR, IV, IX, IZ, N_STATES, Plant, PlantOptions
+from f18_sil.core.loop import BAD_COMMAND, BAD_STATE, COMPLETED, SINGULAR_B_S, Series, run_loop
+from f18_sil.core.schedule import Schedule
+from f18_sim.core.envelope import Envelope, command_violation, state_violation
+from f18_sim.core.eom import IX, IZ, N_STATES, Plant, PlantOptions
 from f18_sim.core.params import F18Params
-from f18_sim.core.stepper import ACCEL_SOURCES, PlantStepper
+from f18_sim.core.stepper import ACCEL_SOURCES, N_ROW_COLUMNS, PlantStepper, accel_coefficients
 
 FloatArray = NDArray[np.float64]
 MODES = ("multirate", "continuous")
@@ -81,18 +85,6 @@ class Rates:
 
 
 @dataclass(frozen=True)
-class Envelope:
-    """Where the linear aerodynamics of Eqs. (3), (5) are credible; leaving it ends the run as diverged."""
-
-    max_abs_dalpha_rad: float = math.radians(30.0)
-    max_abs_beta_rad: float = math.radians(30.0)
-    max_abs_gamma_rad: float = math.radians(85.0)
-    V_ratio_range: tuple[float, float] = (0.3, 2.0)
-    max_abs_rate_rad_s: float = 10.0
-    max_abs_deflection_rad: float = math.radians(90.0)
-
-
-@dataclass(frozen=True)
 class ClosedLoopConfig:
     truth: F18Params
     nominal_outer: F18Params
@@ -118,7 +110,7 @@ class ClosedLoopConfig:
                                               f">= 2 inner periods = {2.0 / self.rates.inner_hz:g} s"))
 
 
-SERIES = ("t_s", "x", "delta_rad", "thrust_rate_lbf_s", "omega_v_rad_s", "X1r_ft", "s1", "V_chi_gamma_r")
+SERIES = Series._fields
 
 
 @dataclass
@@ -183,33 +175,16 @@ def command_bounds(cfg: ClosedLoopConfig, mode: str = "multirate") -> tuple | No
 
 def check_state(x: FloatArray, cfg: ClosedLoopConfig, t_s: float) -> None:
     """Raise DivergenceError naming the quantity, if the state ``x`` is non-finite or out of the envelope."""
-    env, tr = cfg.envelope, cfg.truth
-    if not np.all(np.isfinite(x)):
-        bad = [i for i in range(N_STATES) if not math.isfinite(x[i])]
-        raise DivergenceError(f"t = {t_s:.4f} s: non-finite state component(s) {bad}")
-    checks = [
-        ("|alpha - alpha0|", abs(x[IALPHA] - tr.alpha0_rad), env.max_abs_dalpha_rad),
-        ("|beta|", abs(x[IBETA]), env.max_abs_beta_rad),
-        ("|gamma|", abs(x[IGAMMA]), env.max_abs_gamma_rad),
-        ("max |p, q, r|", float(np.max(np.abs(x[IP:IR + 1]))), env.max_abs_rate_rad_s),
-    ]
-    for name, v, lim in checks:
-        if v > lim:
-            raise DivergenceError(f"t = {t_s:.4f} s: {name} = {v:.4g} exceeds the envelope limit {lim:.4g}")
-    lo, hi = env.V_ratio_range
-    if not lo * tr.V0_ft_s < x[IV] < hi * tr.V0_ft_s:
-        raise DivergenceError(f"t = {t_s:.4f} s: V = {x[IV]:.2f} ft/s outside ({lo} V0, {hi} V0)")
+    code = state_violation(np.asarray(x, dtype=float), envelope_constants(cfg))
+    if code:
+        raise DivergenceError(cfg.envelope.state_message(code, x, cfg.truth.alpha0_rad, t_s))
 
 
 def check_command(delta: FloatArray, thrust_rate_lbf_s: float, cfg: ClosedLoopConfig, t_s: float) -> None:
     """Raise DivergenceError if a command is non-finite or a deflection is beyond the envelope."""
-    if not np.all(np.isfinite(delta)):
-        raise DivergenceError(f"t = {t_s:.4f} s: non-finite deflection command {delta.tolist()}")
-    if not math.isfinite(thrust_rate_lbf_s):
-        raise DivergenceError(f"t = {t_s:.4f} s: non-finite thrust-rate command {thrust_rate_lbf_s}")
-    v, lim = float(np.max(np.abs(delta))), cfg.envelope.max_abs_deflection_rad
-    if v > lim:
-        raise DivergenceError(f"t = {t_s:.4f} s: max |delta| = {v:.4g} exceeds the envelope limit {lim:.4g}")
+    code = command_violation(np.asarray(delta, dtype=float), float(thrust_rate_lbf_s), envelope_constants(cfg))
+    if code:
+        raise DivergenceError(cfg.envelope.command_message(code, delta, thrust_rate_lbf_s, t_s))
 
 
 def check_envelope(x: FloatArray, delta: FloatArray, cfg: ClosedLoopConfig, t_s: float,
@@ -219,70 +194,116 @@ def check_envelope(x: FloatArray, delta: FloatArray, cfg: ClosedLoopConfig, t_s:
     check_command(delta, thrust_rate_lbf_s, cfg, t_s)
 
 
-class MultirateLoop:
-    """The discrete multirate closed loop, one plant step at a time: the same steppers the ROS 2 nodes wrap."""
-
-    def __init__(self, cfg: ClosedLoopConfig) -> None:
-        self.cfg = cfg
-        r = cfg.rates
-        self.dt_s = 1.0 / r.plant_hz
-        self.n_inner, self.n_outer = r.plant_steps_per_inner, r.plant_steps_per_outer
-        plant = Plant(cfg.truth, cfg.plant_options)
-        self.plant = PlantStepper(plant, self.dt_s, cfg.accel_source)
-        self.ref = ReferenceStepper(ReferenceGenerator(cfg.profile, cfg.ref_lambdas_per_s), self.dt_s,
-                                    self.plant.x[IX:IZ + 1])
-        self.outer = OuterStepper(OuterController(cfg.nominal_outer, cfg.outer), self.n_outer * self.dt_s)
-        self.inner = InnerStepper(InnerController(cfg.nominal_inner, cfg.inner), self.n_inner * self.dt_s,
-                                  self.n_outer * self.dt_s, cfg.surface_limits, cfg.truth.delta_e_trim_rad)
-        self.delta = np.zeros(3)  # the commands as computed (held between the loops' steps)
-        self.thrust_rate = 0.0
-        self.s1 = np.zeros(4)
-        # the commands as applied: those computed rates.command_delay_steps plant steps earlier (trim before)
-        self.delay = cfg.rates.command_delay_steps
-        self._computed: collections.deque[tuple[np.ndarray, float]] = collections.deque()
-        self.delta_applied = np.zeros(3)
-        self.thrust_rate_applied = 0.0
-
-    def controls(self) -> None:
-        """The laws due at the current step k, on the sampled state: outer first (same sample), then inner."""
-        k, t = self.plant.k, self.plant.k * self.dt_s
-        if k % self.n_outer == 0:
-            # the accelerometer sees the deflections the aircraft has (applied over the last plant step)
-            out = self.outer.update(self.plant.x, self.ref.at(k), self.plant.measured_accel(self.delta_applied))
-            self.thrust_rate = float(out.u_c[0])
-            self.inner.on_outer(out.u_c[1:], t)
-            self.s1 = out.s1
-        if k % self.n_inner == 0:
-            self.delta = self.inner.update(self.plant.x, t).delta_rad
-        # the commands in force over [k, k + 1]: computed at k - delay (a pure delay of the held signals)
-        self._computed.append((self.delta, self.thrust_rate))
-        if len(self._computed) > self.delay:
-            self.delta_applied, self.thrust_rate_applied = self._computed.popleft()
-
-    def step(self) -> None:
-        self.plant.advance(self.delta_applied, self.thrust_rate_applied)
+def envelope_constants(cfg: ClosedLoopConfig) -> tuple:
+    """The envelope as the check functions take it (:meth:`Envelope.constants`)."""
+    return cfg.envelope.constants(cfg.truth.alpha0_rad, cfg.truth.V0_ft_s)
 
 
-def simulate_multirate(cfg: ClosedLoopConfig) -> RunResult:
-    """The discrete multirate law (outer 50 Hz, inner 500 Hz, plant 1 kHz by default), zero-order holds."""
-    loop = MultirateLoop(cfg)
-    n_steps = int(round(cfg.duration_s * cfg.rates.plant_hz))
-    rec = _Recorder(n_steps + 1)
-    diverged, reason = False, "completed"
-    try:
-        for k in range(n_steps + 1):
-            t = k * loop.dt_s
-            check_state(loop.plant.x, cfg, t)  # before the laws use the sample
-            loop.controls()
-            check_command(loop.delta_applied, loop.thrust_rate_applied, cfg, t)
-            ref = loop.ref.at(k)
-            rec.put(t, loop.plant.x, loop.delta_applied, loop.thrust_rate_applied, loop.inner.omega_v, ref.X1r,
-                    loop.s1, ref.V_chi_gamma_r)
-            if k < n_steps:
-                loop.step()
-    except F18SilError as exc:
-        diverged, reason = True, str(exc)
-    return rec.result("multirate", diverged, reason, command_bounds(cfg))
+# --- the steppers of each role, for either engine ---------------------------------------------------------------
+ENGINES = ("fast", "reference")
+
+
+def jit_of(engine: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """How the step functions run: compiled (``fast``) or as written (``reference``)."""
+    if engine not in ENGINES:
+        raise ParameterError(out_of_range("engine", engine, f"one of {ENGINES}"))
+    if engine == "reference":
+        return lambda f: f
+    from f18_sil.core.compiled import jit
+
+    return jit
+
+
+def schedule_of(cfg: ClosedLoopConfig) -> Schedule:
+    return Schedule.of(cfg.rates, cfg.duration_s)
+
+
+def plant_stepper(cfg: ClosedLoopConfig, engine: str = "fast") -> PlantStepper:
+    return PlantStepper(Plant(cfg.truth, cfg.plant_options), 1.0 / cfg.rates.plant_hz, cfg.accel_source,
+                        jit_of(engine))
+
+
+def reference_stepper(cfg: ClosedLoopConfig, engine: str = "fast") -> ReferenceStepper:
+    return ReferenceStepper(ReferenceGenerator(cfg.profile, cfg.ref_lambdas_per_s), 1.0 / cfg.rates.plant_hz,
+                            [0.0, 0.0, -cfg.truth.H_ft], jit_of(engine))
+
+
+def outer_stepper(cfg: ClosedLoopConfig, engine: str = "fast") -> OuterStepper:
+    s = schedule_of(cfg)
+    return OuterStepper(OuterController(cfg.nominal_outer, cfg.outer), s.n_outer * s.dt_s, jit_of(engine))
+
+
+def inner_constants_of(cfg: ClosedLoopConfig) -> InnerConstants:
+    s = schedule_of(cfg)
+    return inner_constants(cfg.nominal_inner, cfg.inner, s.n_inner * s.dt_s, s.n_outer * s.dt_s,
+                           cfg.surface_limits, cfg.truth.delta_e_trim_rad)
+
+
+def inner_stepper(cfg: ClosedLoopConfig, engine: str = "fast") -> InnerStepper:
+    return InnerStepper(inner_constants_of(cfg), jit_of(engine))
+
+
+STEPPERS = {"plant": plant_stepper, "reference": reference_stepper, "outer": outer_stepper, "inner": inner_stepper}
+
+
+def role_stepper(cfg: ClosedLoopConfig, role: str, engine: str = "fast", warm: bool = False) -> Any:
+    """The stepper of a node of the graph; ``warm``: call its entry points once first (compile or load them now,
+    not in the first step of a run), on a separate stepper, so that nothing of the returned one changes."""
+    if warm:
+        st, x = STEPPERS[role](cfg, engine), plant_stepper(cfg, "reference").x
+        if role == "plant":
+            st.advance(np.zeros(3), 0.0)
+            st.accel_at(st.x, np.zeros(3))
+            st.first_row(envelope_constants(cfg), -1, np.empty(N_ROW_COLUMNS))
+            st.step_rows(np.zeros(3), 0.0, envelope_constants(cfg), -1, np.empty((1, N_ROW_COLUMNS)), 0, 1)
+        elif role == "reference":
+            st.next_rows(1)
+        elif role == "outer":
+            st.update(x, np.zeros((4, 3)), np.zeros(3))
+        else:
+            st.on_outer(np.zeros(3), 0.0)
+            st.update(x, 0.0)
+    return STEPPERS[role](cfg, engine)
+
+
+def compiled_loop() -> Callable[..., Any]:
+    """The compiled :func:`~f18_sil.core.loop.run_loop`, compiled or loaded from the cache now (a short run)."""
+    from f18_sil.core.compiled import jit
+
+    run = jit(run_loop)
+    if not run.signatures:
+        from f18_sil.core import scenario as sc
+
+        simulate_multirate(sc.load("paper-fc1-turn", ["duration_s=0.1"]).config, "fast")
+    return run
+
+
+# --- multirate ------------------------------------------------------------------------------------------------------
+
+def simulate_multirate(cfg: ClosedLoopConfig, engine: str = "fast") -> RunResult:
+    """The discrete multirate law (outer 50 Hz, inner 500 Hz, plant 1 kHz by default), zero-order holds:
+    :func:`f18_sil.core.loop.run_loop`, compiled (``fast``) or as written (``reference``)."""
+    run = jit_of(engine)(run_loop)
+    sched = schedule_of(cfg)
+    plant = Plant(cfg.truth, cfg.plant_options)
+    refgen = ReferenceGenerator(cfg.profile, cfg.ref_lambdas_per_s)
+    x0 = plant.trim_state()
+    ko = OuterController(cfg.nominal_outer, cfg.outer, sched.n_outer * sched.dt_s).constants
+    out = Series.empty(sched.n_steps + 1)
+    fail = np.full(N_STATES, np.nan)
+    end, rows, cond, code = run(x0.copy(), plant.coefficients, accel_coefficients(plant, cfg.accel_source),
+                                cfg.accel_source != "design", refgen.initial_state(x0[IX:IZ + 1]), refgen.segs,
+                                refgen.lam, ko, inner_constants_of(cfg), envelope_constants(cfg), sched, out, fail)
+    reason, t_fail = "completed", rows * sched.dt_s
+    if end == BAD_STATE:
+        reason = cfg.envelope.state_message(code, fail, cfg.truth.alpha0_rad, t_fail)
+    elif end == BAD_COMMAND:
+        reason = cfg.envelope.command_message(code, fail[:3], float(fail[3]), t_fail)
+    elif end == SINGULAR_B_S:
+        reason = singular_message(cond, fail)
+    m = rows
+    return RunResult("multirate", *(a[:m] for a in out), end != COMPLETED, reason,
+                     float(out.t_s[m - 1]) if m else 0.0, command_bounds(cfg))
 
 
 # --- continuous ------------------------------------------------------------------------------------------------------
@@ -330,7 +351,7 @@ def simulate_continuous(cfg: ClosedLoopConfig) -> RunResult:
         if lims.enabled:  # position limits only: a rate limit needs actuator states this mode does not have
             d = np.array([limit_command(float(d[i]), float(d[i]), lo[i], hi[i], 0.0) for i in range(3)])
         dz[_SL_PLANT] = plant.derivative_list(x, d[0], d[1], d[2], float(out.u_c[0]))
-        dz[_SL_REF] = refgen.derivative_list(t, z[_SL_REF], seg)
+        dz[_SL_REF] = refgen.derivative(t, z[_SL_REF], seg)
         dz[_SL_INT] = out.integrand
         dz[_SL_XI] = io.xi_dot
         dz[_SL_ETA] = io.eta_dot
@@ -358,21 +379,13 @@ def simulate_continuous(cfg: ClosedLoopConfig) -> RunResult:
     return rec.result("continuous", diverged, reason, command_bounds(cfg, "continuous"))
 
 
-ENGINES = ("fast", "reference")
-
-
 def simulate(cfg: ClosedLoopConfig, mode: str = "multirate", engine: str = "fast") -> RunResult:
-    """Run ``cfg`` in ``mode``. ``engine``: ``fast`` is the compiled multirate kernel (:mod:`f18_sil.core.fast`,
-    the same result bit for bit on this machine, tested to 1e-12); ``reference`` the readable steppers. The
-    continuous mode has one engine (the reference)."""
+    """Run ``cfg`` in ``mode``. ``engine``: ``fast`` runs the compiled loop (:mod:`f18_sil.core.compiled`),
+    ``reference`` the same functions as written, in Python; the continuous mode has one engine (the readable)."""
     if mode not in MODES:
         raise ParameterError(out_of_range("mode", mode, f"one of {MODES}"))
     if engine not in ENGINES:
         raise ParameterError(out_of_range("engine", engine, f"one of {ENGINES}"))
     if mode == "continuous":
         return simulate_continuous(cfg)
-    if engine == "fast":
-        from f18_sil.core.fast import simulate_multirate_fast
-
-        return simulate_multirate_fast(cfg)
-    return simulate_multirate(cfg)
+    return simulate_multirate(cfg, engine)

@@ -20,11 +20,11 @@ from f18_sim.core.eom import N_STATES
 
 def check_reference(cfg, every_s: float = 0.1, max_condition: float = MAX_CONDITION_B_S) -> dict:  # type: ignore[no-untyped-def]
     """{"max_condition", "t_s"} along the reference; ScenarioError if condition (14) fails somewhere."""
-    from f18_sil.core.fast import FastReferenceBlocks
+    from f18_sil.core.closed_loop import reference_stepper
 
     dt = 1.0 / cfg.rates.plant_hz
     n = int(round(cfg.duration_s * cfg.rates.plant_hz)) + 1
-    rows = FastReferenceBlocks(cfg, dt, [0.0, 0.0, -cfg.truth.H_ft]).next_rows(n)
+    rows = reference_stepper(cfg, "fast").next_rows(n)
     stride = max(1, int(round(every_s / dt)))
     model = DesignModel(cfg.nominal_outer)
     nom = cfg.nominal_outer

@@ -29,7 +29,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout, String
 
-from f18_sil.bag import array_rows
+from f18_sil.layout import array_rows
 from f18_sil.ros.stop import STOP
 from f18_sim.core.eom import STATE_NAMES
 

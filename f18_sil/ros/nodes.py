@@ -39,24 +39,15 @@ from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.qos import QoSCompatibility, qos_check_compatible
 from rclpy.serialization import deserialize_message
 
-from f18_inner_ctrl.core.inner import InnerController
-from f18_inner_ctrl.core.stepper import InnerStepper
-from f18_outer_ctrl.core.smc import OuterController
-from f18_outer_ctrl.core.stepper import OuterStepper
-from f18_refgen.core.reference import Reference, ReferenceGenerator
-from f18_refgen.core.stepper import ReferenceStepper
 from f18_sil.core import scenario as sc
-from f18_sil.core.closed_loop import check_envelope, check_state
+from f18_sil.core.closed_loop import ENGINES, STEPPERS, check_envelope, envelope_constants, role_stepper, schedule_of
 from f18_sil.core.errors import F18SilError
 from f18_sil.ros import interfaces as itf
 from f18_sil.ros import rosparams
 from f18_sil.ros.stop import STOP, abort_reason
+from f18_sil.core.schedule import computed_at, inner_fires, outer_fires, run_length
 from f18_sil.ros.wire import BlockWire, ClockWire, OdometryWire, OmegaWire, SurfaceWire
-from f18_sim.core.eom import Plant, body_yaw, euler_angles
-from f18_sim.core.stepper import PlantStepper
-
-
-ENGINES = ("fast", "reference")
+from f18_sim.core.eom import body_yaw, euler_angles
 
 
 class F18Node(Node):
@@ -77,21 +68,19 @@ class F18Node(Node):
         if abs(self.dt_ns * cfg.rates.plant_hz - 1e9) > 1e-6:
             raise sc.ScenarioError(f"rates.plant_hz = {cfg.rates.plant_hz}: the plant period must be an integer "
                                    "number of nanoseconds")
-        self.dt_s = 1.0 / cfg.rates.plant_hz
-        self.n_inner = cfg.rates.plant_steps_per_inner
-        self.n_outer = cfg.rates.plant_steps_per_outer
-        self.n_steps = int(round(cfg.duration_s * cfg.rates.plant_hz))
+        self.sched = schedule_of(cfg)
+        self.dt_s, self.n_inner, self.n_outer, self.n_steps = (self.sched.dt_s, self.sched.n_inner,
+                                                               self.sched.n_outer, self.sched.n_steps)
         self.steady = RclClock(clock_type=ClockType.STEADY_TIME)
         self.declare_parameter("engine", "fast", ParameterDescriptor(
             description=f"the arithmetic: one of {list(ENGINES)}", read_only=True))
         self.engine = str(self.get_parameter("engine").value)
         if self.engine not in ENGINES:
             raise sc.ScenarioError(f"engine = {self.engine!r} is out of range; allowed: one of {list(ENGINES)}")
-
-        # the row counts of the state blocks: the first (k = 0), every inner period, and a shorter last one
-        self.state_block_rows = (1, self.n_inner, self.n_steps % self.n_inner)
-        # the reference blocks' (ReferenceNode): one per outer period, the last one ending at the last step
-        self.reference_block_rows = (self.n_outer, self.n_steps + 1 - (self.n_steps // self.n_outer) * self.n_outer)
+        if self.role in STEPPERS:  # the core stepper this node wraps, its compiled code loaded now
+            self.stepper: Any = role_stepper(cfg, self.role, self.engine, warm=True)
+        self.state_block_rows = self.sched.state_block_rows()
+        self.reference_block_rows = self.sched.reference_block_rows()
         self._inputs: list[Any] = []
         self._outputs: list[Any] = []  # the lockstep writers (rclpy publishers)
         self.real_time = False  # the plant's run mode, from its RUNNING status: only then are stale samples skipped
@@ -161,7 +150,6 @@ class PlantNode(F18Node):
         self.inject_nan_k = node_params["inject_nan_state_at_step"]
         self.max_held_steps = node_params["max_held_steps"]
         self._last_cmd_k = {"inner": 0, "outer": 0}  # the step of the command in force (real time)
-        self.delay = self.cfg.rates.command_delay_steps  # plant steps from a state to its commands' application
         self.rt_factor = float(self.get_parameter("real_time_factor").value)
         if not (math.isfinite(self.rt_factor) and 0.0 <= self.rt_factor <= 100.0):
             raise sc.ScenarioError(f"real_time_factor = {self.rt_factor} is out of range; allowed: 0 (lockstep) "
@@ -170,16 +158,7 @@ class PlantNode(F18Node):
         self._t0_wall = 0.0
         self.timeout_s = node_params["lockstep_timeout_s"]
         self.start_timeout_s = node_params["start_timeout_s"]
-        plant = Plant(self.cfg.truth, self.cfg.plant_options)
-        self._inside: Any = None  # a compiled envelope test (fast engine); the reference checks word a failure
-        if self.engine == "fast":
-            from f18_sil.core.fast import FastEnvelope, fast_plant_stepper
-
-            self.stepper = fast_plant_stepper(plant, self.dt_s, self.cfg.accel_source)
-            self._inside = FastEnvelope(self.cfg)
-            self.stepper.warm_step_row(self._inside.env)
-        else:
-            self.stepper = PlantStepper(plant, self.dt_s, self.cfg.accel_source)
+        self.env = envelope_constants(self.cfg)
         # the state rows since the last inner step (the next block), and the two messages of the inner loop in
         # their serialized form (f18_sil.ros.wire: no rclpy message objects per step)
         self._rows = np.empty((max(self.n_inner, 1), len(itf.LABELS["state"])))
@@ -252,8 +231,7 @@ class PlantNode(F18Node):
                 self._status("RUNNING", "graph connected"
                              + (f", real time x{self.rt_factor:g}" if self.rt_factor else ", lockstep"))
                 self._t0_wall = time.monotonic()
-                self._publish_step()
-                if self.rt_factor == 0.0:
+                if self._first_step() and self.rt_factor == 0.0:
                     self._try_advance()  # with a command delay, the first steps need no command
             elif now - self._t_created > self.start_timeout_s:
                 need = {"reference", "outer", "inner", "recorder"} - self.ready_roles
@@ -263,7 +241,7 @@ class PlantNode(F18Node):
             return
         if now - self._t_last_progress > self.timeout_s:
             k = self.stepper.k
-            i = k - self.delay  # the step whose commands step k applies
+            i = computed_at(self.sched, k)  # the step whose commands step k applies
             due = (("surface_cmd", self.n_inner, i in self.delta_by_k),
                    ("thrust_rate_cmd", self.n_outer, i in self.tdot_by_k))
             missing = [n if i == k else f"{n} of step {i}" for n, m, have in due if i >= 0 and i % m == 0 and not have]
@@ -314,7 +292,7 @@ class PlantNode(F18Node):
             if now < due:
                 return
             self.stats.step_late(now - due)
-            i = k - self.delay  # the step whose commands step k applies
+            i = computed_at(self.sched, k)  # the step whose commands step k applies
             for loop, n, store in (("inner", self.n_inner, self.delta_by_k), ("outer", self.n_outer, self.tdot_by_k)):
                 if i >= 0 and i % n == 0:
                     self.stats.deadline(loop, i in store)
@@ -335,28 +313,27 @@ class PlantNode(F18Node):
                                                 f"of step {self._last_cmd_k[loop]} held for {held} steps > "
                                                 f"max_held_steps = {self.max_held_steps}")
                         return
-            if not self._step(k):
+            if not self._steps(k, 1):
                 return
 
-    def _check_and_maybe_finish(self, k: int) -> bool:
-        """Envelope check and the end of the run at step k; False when the run has ended."""
-        if self._inside is None or not self._inside(self.stepper.x, self.delta, self.thrust_rate):
-            try:
-                check_envelope(self.stepper.x, self.delta, self.cfg, k * self.dt_s, self.thrust_rate)
-            except F18SilError as exc:
-                self._finish("ABORTED", f"diverged: {exc}")
-                return False
-        if k >= self.n_steps:
-            self._finish("COMPLETED", f"{self.n_steps} steps")
+    def _end_if_last(self, k: int) -> bool:
+        """At the last step: the final envelope check and the end of the run; False when the run has ended."""
+        if k < self.n_steps:
+            return True
+        try:
+            check_envelope(self.stepper.x, self.delta, self.cfg, k * self.dt_s, self.thrust_rate)
+        except F18SilError as exc:
+            self._finish("ABORTED", f"diverged: {exc}")
             return False
-        return True
+        self._finish("COMPLETED", f"{self.n_steps} steps")
+        return False
 
     def _try_advance(self) -> None:
         while self.started and self.end_state is None:
             k = self.stepper.k
-            i = k - self.delay  # the commands of step i act from step k (MultirateLoop's delay line)
-            inner_due = i >= 0 and i % self.n_inner == 0
-            outer_due = i >= 0 and i % self.n_outer == 0
+            i = computed_at(self.sched, k)  # the commands of step i act from step k (the core's delay line)
+            inner_due = i >= 0 and inner_fires(self.sched, i)
+            outer_due = i >= 0 and outer_fires(self.sched, i)
             if inner_due and i not in self.delta_by_k:
                 return
             if outer_due and i not in self.tdot_by_k:
@@ -366,60 +343,36 @@ class PlantNode(F18Node):
             if outer_due:
                 self.thrust_rate = self.tdot_by_k.pop(i)
             self._t_last_progress = time.monotonic()
-            if not self._steps(k, self._run_length(k)):
+            if not self._steps(k, run_length(self.sched, k)):
                 return
 
-    def _run_length(self, k: int) -> int:
-        """The plant steps from k on that need no new command and publish nothing before the last of them: up to
-        the next inner or outer tick, the next step whose commands are due (with a command delay), and the end."""
-        d, ni, no = self.delay, self.n_inner, self.n_outer
-        return min(ni - k % ni, no - k % no, ni - (k - d) % ni, no - (k - d) % no, self.n_steps - k)
-
     def _steps(self, k: int, n: int) -> bool:
-        """``n`` steps from k with the commands in force (:meth:`_run_length`): one compiled call for all of them
-        (fast engine). A step that fails a check is taken again alone by :meth:`_step`, which words the failure."""
-        if self._inside is None or n <= 1:
-            return self._step(k)
-        j, status = self.stepper.step_rows(self.delta, self.thrust_rate, self._inside.env, self.inject_nan_k,
-                                           self._rows, self._n_rows, n)
+        """``n`` plant steps from k with the commands in force (at most :func:`run_length`), their rows, and what
+        is due at the step reached (:meth:`_publish_ticks`); False when the run ended."""
+        if not self._end_if_last(k):
+            return False
+        j, status, code = self.stepper.step_rows(self.delta, self.thrust_rate, self.env, self.inject_nan_k,
+                                                 self._rows, self._n_rows, n)
         self._n_rows += j
-        if status:
-            return self._step(k + j)
-        return self._publish_ticks()
+        if status == 0:
+            return self._publish_ticks()
+        k_bad = self.stepper.k
+        if code > 8:
+            why = self.cfg.envelope.command_message(code - 8, self.delta, self.thrust_rate, k_bad * self.dt_s)
+        else:
+            why = self.cfg.envelope.state_message(code, self.stepper.x, self.cfg.truth.alpha0_rad, k_bad * self.dt_s)
+        self._finish("ABORTED", f"diverged: {why}")
+        return False
 
-    def _step(self, k: int) -> bool:
-        """The plant step from k with the commands in force, and what it publishes; False when the run ended."""
-        status = 1
-        if self._inside is not None and k < self.n_steps:
-            # compiled: the checks, the step and the row in one call; a failure is worded by the reference checks
-            status = self.stepper.step_row(self.delta, self.thrust_rate, self._inside.env,
-                                           k + 1 == self.inject_nan_k, self._rows[self._n_rows])
-        if status == 1:
-            if not self._check_and_maybe_finish(k):
-                return False
-            self.stepper.advance(self.delta, self.thrust_rate)
-            return self._publish_step()
-        if status == 2:
-            return self._publish_step(row_written=True)
-        self._n_rows += 1
-        return self._publish_ticks()
-
-    def _publish_step(self, row_written: bool = False) -> bool:
-        """After reaching step k: check the state, keep its row, publish what is due (:meth:`_publish_ticks`).
-        False when the state is bad: it is never published, the run ends at this step, the quantity named."""
-        k, x = self.stepper.k, self.stepper.x
-        if k == self.inject_nan_k and not row_written:  # an injected numerical fault
-            x = self.stepper.x = x.copy()
-            x[10] = math.nan
-        if row_written or self._inside is None or not self._inside.state_inside(x):
-            try:
-                check_state(x, self.cfg, k * self.dt_s)
-            except F18SilError as exc:
-                self._finish("ABORTED", f"diverged: {exc}")
-                return False
-        acc = self.stepper.measured_accel(self.delta)
-        self._rows[self._n_rows] = [k * self.dt_s, k, *x, *((math.nan,) * 3 if acc is None else acc)]
-        self._n_rows += 1
+    def _first_step(self) -> bool:
+        """The row of x(0), its check, and what step 0 publishes."""
+        code = self.stepper.first_row(self.env, self.inject_nan_k, self._rows[0])
+        if code:
+            x = self._rows[0, 2:15]
+            self._finish("ABORTED", "diverged: " + self.cfg.envelope.state_message(code, x, self.cfg.truth.alpha0_rad,
+                                                                                    0.0))
+            return False
+        self._n_rows = 1
         return self._publish_ticks()
 
     def _publish_ticks(self) -> bool:
@@ -429,17 +382,17 @@ class PlantNode(F18Node):
         (:meth:`_publish_clock_odom`), except at the first and the last step."""
         k = self.stepper.k
         last = k >= self.n_steps
-        outer_tick = k % self.n_outer == 0 or last
-        if k % self.n_inner == 0 or last:
-            if k % self.n_outer == 0:
+        outer_tick = outer_fires(self.sched, k) or last
+        if inner_fires(self.sched, k) or last:
+            if outer_fires(self.sched, k):
                 self.pub_outer_state.publish(self.outer_state_wire.encode(self._rows[self._n_rows - 1]))
             self.pub_state.publish(self.state_wire.encode(self._rows[:self._n_rows]))
             self._n_rows = 0
             self._publish_clock_odom()  # an earlier outer step's, when its commands came late or not at all
         now = time.monotonic()
-        if k % self.n_inner == 0:
+        if inner_fires(self.sched, k):
             self.stats.sent("inner", k, now)
-        if k % self.n_outer == 0:
+        if outer_fires(self.sched, k):
             self.stats.sent("outer", k, now)
         if outer_tick:
             self._clock_due = (k, self.stepper.x.copy())
@@ -550,23 +503,6 @@ class LoopStats:
         return out
 
 
-class _ReferenceRows:
-    """The reference rows of ReferenceStepper (the readable engine), n at a time."""
-
-    def __init__(self, gen: ReferenceGenerator, dt_s: float, X1_0: list[float]) -> None:
-        self.stepper = ReferenceStepper(gen, dt_s, X1_0)
-        self.k = 0
-
-    def next_rows(self, n: int) -> np.ndarray:
-        out = []
-        for k in range(self.k, self.k + n):
-            ref = self.stepper.at(k)
-            out.append([k * self.stepper.dt_s, k, *ref.X1r, *ref.X1r_d, *ref.X1r_dd, *ref.X1r_ddd,
-                        *ref.V_chi_gamma_r])
-        self.k += n
-        return np.array(out)
-
-
 class ReferenceNode(F18Node):
     """Eq. (44) and Eq. (1) (f18_refgen.core.stepper.ReferenceStepper), one outer period ahead of the plant: block b
     holds the plant steps [b n_outer, (b + 1) n_outer) (the last block ends at the last step)."""
@@ -575,16 +511,8 @@ class ReferenceNode(F18Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        X1_0 = [0.0, 0.0, -self.cfg.truth.H_ft]
-        if self.engine == "fast":
-            from f18_sil.core.fast import FastReferenceBlocks
-
-            self.rows: Any = FastReferenceBlocks(self.cfg, self.dt_s, X1_0)
-        else:
-            self.rows = _ReferenceRows(ReferenceGenerator(self.cfg.profile, self.cfg.ref_lambdas_per_s), self.dt_s,
-                                       X1_0)
         self.next_block = 0
-        self.n_blocks = self.n_steps // self.n_outer + 1
+        self.n_blocks = self.sched.n_reference_blocks
         self.pub_ref = self._pub("reference")
         self.ref_wire = BlockWire("reference", rows=self.reference_block_rows)
         self.clock_wire = ClockWire()
@@ -596,14 +524,9 @@ class ReferenceNode(F18Node):
         k = t_ns // self.dt_ns
         ahead = min(k // self.n_outer + 1, self.n_blocks - 1)  # the block of the next outer period
         while self.next_block <= ahead:
-            b = self.next_block
-            n = min(self.n_outer, self.n_steps + 1 - b * self.n_outer)
-            self.pub_ref.publish(self.ref_wire.encode(self.rows.next_rows(n)))
+            _, n = self.sched.reference_block(self.next_block)
+            self.pub_ref.publish(self.ref_wire.encode(self.stepper.next_rows(n)))
             self.next_block += 1
-
-
-def _reference_from(row: np.ndarray) -> Reference:
-    return Reference(row[2:5], row[5:8], row[8:11], row[11:14], row[14:17])
 
 
 class OuterNode(F18Node):
@@ -613,13 +536,6 @@ class OuterNode(F18Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        if self.engine == "fast":
-            from f18_sil.core.fast import FastOuterController
-
-            ctrl: Any = FastOuterController(self.cfg.nominal_outer, self.cfg.outer)
-        else:
-            ctrl = OuterController(self.cfg.nominal_outer, self.cfg.outer)
-        self.stepper = OuterStepper(ctrl, self.n_outer * self.dt_s)
         self.use_design_accel = self.cfg.accel_source == "design"
         self.pub_omega = self._pub("omega_v_cmd")
         self.pub_thrust = self._pub("thrust_rate_cmd")
@@ -636,15 +552,15 @@ class OuterNode(F18Node):
     def _on_state(self, raw: bytes) -> None:
         row = self.outer_state_wire.read(raw)[-1]
         k = int(row[1])
-        if k % self.n_outer == 0 and k >= self.next_k:
+        if outer_fires(self.sched, k) and k >= self.next_k:
             self.states[k] = row.copy()
             self._run()
 
     def _on_reference(self, raw: bytes) -> None:
         row = self.ref_wire.read(raw)[0].copy()  # a block starts at an outer step
         k = int(row[1])
-        if k % self.n_outer == 0 and k >= self.next_k:
-            self.refs[k] = _reference_from(row)
+        if outer_fires(self.sched, k) and k >= self.next_k:
+            self.refs[k] = row[2:14].reshape(4, 3)
             self._run()
 
     def _run(self) -> None:
@@ -674,15 +590,6 @@ class InnerNode(F18Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        dt_in, dt_out = self.n_inner * self.dt_s, self.n_outer * self.dt_s
-        if self.engine == "fast":
-            from f18_sil.core.fast import FastInnerStepper
-
-            self.stepper: Any = FastInnerStepper(self.cfg.nominal_inner, self.cfg.inner, dt_in, dt_out,
-                                                 self.cfg.surface_limits, self.cfg.truth.delta_e_trim_rad)
-        else:
-            self.stepper = InnerStepper(InnerController(self.cfg.nominal_inner, self.cfg.inner), dt_in, dt_out,
-                                        self.cfg.surface_limits, self.cfg.truth.delta_e_trim_rad)
         self.pub_surface = self._pub("surface_cmd")
         # fault injection (scripts/fault_campaign.py): a nan command at this step (-1: never)
         try:
@@ -701,7 +608,7 @@ class InnerNode(F18Node):
     def _on_state(self, raw: bytes) -> None:
         row = self.state_wire.read(raw)[-1]
         k = int(row[1])
-        if k % self.n_inner == 0 and k >= self.next_k:
+        if inner_fires(self.sched, k) and k >= self.next_k:
             self.states[k] = row[2:15].copy()
             self._run()
 
@@ -718,13 +625,14 @@ class InnerNode(F18Node):
     def _run(self) -> None:
         _skip_to_newest(self, self.states, extra=self.omegas)
         k = self.next_k
-        while k in self.states and (k % self.n_outer != 0 or k in self.omegas):
+        while k in self.states and (not outer_fires(self.sched, k) or k in self.omegas):
             x = self.states.pop(k)
             t = k * self.dt_s
-            if k % self.n_outer == 0:
+            if outer_fires(self.sched, k):
                 self.stepper.on_outer(self.omegas.pop(k), t)
-            out = self.stepper.update(x, t)
-            delta = out.delta_rad if k != self.inject_nan_k else np.full(3, math.nan)
+            delta = self.stepper.update(x, t)
+            if k == self.inject_nan_k:
+                delta = np.full(3, math.nan)
             self.pub_surface.publish(self.surface_wire.encode(k * self.dt_ns, delta))
             k += self.n_inner
             self.next_k = k

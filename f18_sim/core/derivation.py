@@ -19,7 +19,7 @@ import numpy as np
 from numpy.polynomial import Polynomial
 from scipy.optimize import root
 
-from f18_sil.core.errors import ParameterError, out_of_range
+from f18_sim.core.errors import ParameterError, out_of_range
 from f18_sim.core.params import M_ALPHA_CHOICES, F18Params
 
 # --- public model data: ascending powers of alpha [rad]; rate coefficients per unit nondimensional rate -------------

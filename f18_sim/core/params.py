@@ -23,7 +23,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from f18_sil.core.errors import ParameterError, out_of_range
+from f18_sim.core.errors import ParameterError, out_of_range
+from f18_sim.core.files import read_text_capped
 
 #: m_alpha readings of the public model (shared/params/README.md): ``model`` is the model as implemented (its
 #: ``Cma`` polynomial used as Cm(alpha): unstable in pitch); ``source_data`` reads ``Cma`` as dCm/dalpha (stable).
@@ -230,8 +231,6 @@ def load_params(path: str | Path | None = None, condition: str = "FC1", m_alpha:
     ``derive_params.py`` writes it) or a user's flat table: a JSON or YAML mapping of condition name to a flat
     mapping of :class:`F18Params` field names. ``None`` means the bundled file.
     """
-    from f18_sil.core.safe_io import read_text_capped
-
     p = Path(path) if path is not None else bundled_params_path()
     text = read_text_capped(p, "params.file", MAX_PARAMS_FILE_BYTES, ParameterError)
     try:

@@ -1,45 +1,165 @@
-"""The plant as a discrete process: RK4 over one plant period with held inputs; the state at step k is x(k dt)."""
+"""The plant as a discrete process: RK4 over one plant period with held inputs; the state at step k is x(k dt).
+
+The step, the accelerometer and the plant node's block of steps are plain functions of arrays and tuples, written
+once: the readable engine runs them in Python, the compiled engine compiles these same functions
+(:mod:`f18_sil.core.compiled`). :class:`PlantStepper` holds the state and calls them.
+"""
 
 from __future__ import annotations
+
+import math
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from f18_sim.core.eom import ICHI, IGAMMA, IV, Plant, PlantOptions, velocity_jacobian_times
-from f18_sim.core.integrate import rk4_step
+from f18_sim.core.envelope import command_violation, state_violation
+from f18_sim.core.eom import ICHI, IGAMMA, IV, N_STATES, Plant, PlantOptions, plant_coefficients, rhs
 
 FloatArray = NDArray[np.float64]
 ACCEL_SOURCES = ("design", "measured", "measured_no_surface")
+#: columns of a state row (the bag's ``state`` block): t_s, k, the 13 states, the accelerometer's X1'' (or nan)
+N_ROW_COLUMNS = 2 + N_STATES + 3
+
+
+def rk4_plant(x, da: float, dr: float, de: float, thrust_rate: float, c: tuple, dt: float, out) -> None:  # type: ignore[no-untyped-def]
+    """x(k + 1) into ``out``: one classical Runge-Kutta step of Eqs. (1)-(5) with the inputs held."""
+    n = x.shape[0]
+    s = np.empty(n)
+    k1 = rhs(x, da, dr, de, thrust_rate, c)
+    for i in range(n):
+        s[i] = x[i] + (0.5 * dt) * k1[i]
+    k2 = rhs(s, da, dr, de, thrust_rate, c)
+    for i in range(n):
+        s[i] = x[i] + (0.5 * dt) * k2[i]
+    k3 = rhs(s, da, dr, de, thrust_rate, c)
+    for i in range(n):
+        s[i] = x[i] + dt * k3[i]
+    k4 = rhs(s, da, dr, de, thrust_rate, c)
+    for i in range(n):
+        out[i] = x[i] + (dt / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+def accel_ned(x, delta, c: tuple, out) -> None:  # type: ignore[no-untyped-def]
+    """The inertial acceleration X1'' = J1(X2) X2' [ft/s^2] at the deflections ``delta`` (T' = 0) into ``out``: what
+    the outer loop's s1 uses (ERRATA E12), on the airframe of the coefficient tuple ``c``."""
+    d = rhs(x, delta[0], delta[1], delta[2], 0.0, c)
+    Vd, chid, gamd = d[IV], d[ICHI], d[IGAMMA]
+    V, sc, cc = x[IV], math.sin(x[ICHI]), math.cos(x[ICHI])
+    sg, cg = math.sin(x[IGAMMA]), math.cos(x[IGAMMA])
+    out[0] = Vd * cc * cg - V * sc * cg * chid - V * cc * sg * gamd
+    out[1] = Vd * sc * cg + V * cc * cg * chid - V * sc * sg * gamd
+    out[2] = -Vd * sg - V * cg * gamd
+
+
+def state_row(x, k: int, dt: float, delta, c_accel: tuple, use_accel: bool, env: tuple, inject_nan_k: int,  # type: ignore[no-untyped-def]
+              row) -> int:
+    """x(k) into a state row (t_s, k, x, the accelerometer's X1'' at the deflections ``delta``, or nan), with the
+    fault injection (q = nan at step ``inject_nan_k``, -1: never; the one place it is done) and the state check.
+    Returns the code of :func:`state_violation` (0: inside; only then is the accelerometer filled in)."""
+    row[0] = k * dt
+    row[1] = k
+    for i in range(N_STATES):
+        row[2 + i] = x[i]
+    if k == inject_nan_k:
+        row[2 + 10] = math.nan
+    code = state_violation(row[2:2 + N_STATES], env)
+    if code == 0 and use_accel:
+        a = np.empty(3)
+        accel_ned(row[2:2 + N_STATES], delta, c_accel, a)
+        row[15], row[16], row[17] = a[0], a[1], a[2]
+    else:
+        row[15] = row[16] = row[17] = math.nan
+    return code
+
+
+def plant_rows(x, delta, thrust_rate: float, c: tuple, dt: float, c_accel: tuple, use_accel: bool, env: tuple,  # type: ignore[no-untyped-def]
+               k: int, n: int, inject_nan_k: int, rows, r0: int) -> int:
+    """Up to ``n`` plant steps from x(k) = ``x`` with the same commands, each into a state row (:func:`state_row`)
+    of ``rows`` from ``rows[r0]`` on; ``x`` becomes the state reached.
+
+    Each step checks x(k) and the commands first (:func:`state_violation`, :func:`command_violation`), then the new
+    state. Returns 64 j + 16 s + c: j steps done; s = 0 when all n were done, 1 when the step after them was not
+    taken (x(k + j) outside: c the code of :func:`state_violation`; a command outside: c = 8 + the code of
+    :func:`command_violation`), 2 when it was taken and x(k + j + 1), in its row and in ``x``, is outside (c its
+    code)."""
+    xn = np.empty(N_STATES)
+    for j in range(n):
+        code = state_violation(x, env)
+        if code == 0:
+            code = command_violation(delta, thrust_rate, env)
+            if code:
+                code += 8  # a command check
+        if code:
+            return 64 * j + 16 + code
+        rk4_plant(x, delta[0], delta[1], delta[2], thrust_rate, c, dt, xn)
+        row = rows[r0 + j]
+        code = state_row(xn, k + j + 1, dt, delta, c_accel, use_accel, env, inject_nan_k, row)
+        for i in range(N_STATES):
+            x[i] = row[2 + i]
+        if code:
+            return 64 * j + 32 + code
+    return 64 * n
+
+
+def accel_coefficients(plant: Plant, accel_source: str) -> tuple:
+    """The airframe the accelerometer of ``accel_source`` sees: the true one (``measured``), or the true one without
+    the control-surface forces (``measured_no_surface``; ``design`` uses the design model's own X1'')."""
+    if accel_source == "measured":
+        return plant.coefficients
+    return plant_coefficients(plant.params, PlantOptions(surface_forces=False, extra_surface_forces=False))
 
 
 class PlantStepper:
-    def __init__(self, plant: Plant, dt_s: float, accel_source: str = "measured_no_surface") -> None:
+    """The plant's state and step counter; ``jit`` compiles the step functions (identity: the readable engine)."""
+
+    def __init__(self, plant: Plant, dt_s: float, accel_source: str = "measured_no_surface",
+                 jit: Callable = lambda f: f) -> None:  # type: ignore[type-arg]
         if accel_source not in ACCEL_SOURCES:
             raise ValueError(f"accel_source = {accel_source!r}; allowed: {ACCEL_SOURCES}")
         self.plant = plant
         self.dt_s = dt_s
         self.accel_source = accel_source
-        # the accelerometer of "measured_no_surface": the true airframe without the control-surface forces
-        self._plant_no_surface = Plant(plant.params, PlantOptions(surface_forces=False, extra_surface_forces=False))
+        self.c_accel = accel_coefficients(plant, accel_source)
+        self._rk4, self._accel, self._rows = jit(rk4_plant), jit(accel_ned), jit(plant_rows)
+        self._state_row = jit(state_row)
         self.k = 0
         self.x = plant.trim_state()
 
     def advance(self, delta_rad: FloatArray, thrust_rate_lbf_s: float) -> FloatArray:
         """x(k+1) from x(k) with the inputs held over [k dt, (k+1) dt]."""
-        f = self.plant.derivative_list
-        da, dr, de = float(delta_rad[0]), float(delta_rad[1]), float(delta_rad[2])
-        td = thrust_rate_lbf_s
-        self.x = rk4_step(lambda _t, s: np.array(f(s, da, dr, de, td)), self.k * self.dt_s, self.x, self.dt_s)
+        out = np.empty(N_STATES)
+        self._rk4(self.x, float(delta_rad[0]), float(delta_rad[1]), float(delta_rad[2]), float(thrust_rate_lbf_s),
+                  self.plant.coefficients, self.dt_s, out)
+        self.x = out
         self.k += 1
         return self.x
 
-    def measured_accel(self, delta_rad: FloatArray) -> FloatArray | None:
-        """X1'' [ft/s^2] at the current state for the outer loop's s1 (ERRATA E12), or None (design model's own)."""
-        return self.accel_at(self.x, delta_rad)
-
     def accel_at(self, x: FloatArray, delta_rad: FloatArray) -> FloatArray | None:
+        """X1'' [ft/s^2] at ``x`` for the outer loop's s1 (ERRATA E12), or None (the design model's own)."""
         if self.accel_source == "design":
             return None
-        plant = self.plant if self.accel_source == "measured" else self._plant_no_surface
-        d = plant.derivative_list(x, float(delta_rad[0]), float(delta_rad[1]), float(delta_rad[2]), 0.0)
-        return velocity_jacobian_times(x, d[IV], d[ICHI], d[IGAMMA])
+        out = np.empty(3)
+        self._accel(np.asarray(x, dtype=float), np.asarray(delta_rad, dtype=float), self.c_accel, out)
+        return out
+
+    def step_rows(self, delta_rad: FloatArray, thrust_rate_lbf_s: float, env: tuple, inject_nan_k: int,
+                  rows: FloatArray, r0: int, n: int) -> tuple[int, int, int]:
+        """Up to ``n`` steps with the same commands (:func:`plant_rows`), rows from ``rows[r0]`` on. Returns (steps
+        done, status, check code): status 0 when all were done, 1 when the next step was refused (x or a command
+        outside; code: 1-6 a state check, 9-11 a command check), 2 when the next step's new state is outside (its
+        row written, not counted as done, the stepper at that state; code: the state check)."""
+        x = self.x.copy()
+        code = self._rows(x, np.asarray(delta_rad, dtype=float), float(thrust_rate_lbf_s), self.plant.coefficients,
+                          self.dt_s, self.c_accel, self.accel_source != "design", env, self.k, n, inject_nan_k, rows,
+                          r0)
+        j, status, check = code // 64, (code // 16) % 4, code % 16
+        if j or status == 2:
+            self.x = x
+            self.k += j + (status == 2)
+        return j, status, check
+
+    def first_row(self, env: tuple, inject_nan_k: int, row: FloatArray) -> int:
+        """The state row of the current step (:func:`state_row`, at trim deflections); its state check's code."""
+        return self._state_row(self.x, self.k, self.dt_s, np.zeros(3), self.c_accel, self.accel_source != "design",
+                               env, inject_nan_k, row)

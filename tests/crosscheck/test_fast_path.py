@@ -1,9 +1,10 @@
-"""The compiled multirate kernel (f18_sil.core.fast) against the readable reference steppers.
+"""The compiled engine against the readable one: the same functions (f18_sil.core.loop.run_loop and the laws it
+drives), compiled by numba and run as written in Python, on every branch of the loop.
 
-The kernel shares the plant and design-model functions with the reference but writes the loop, the reference
-generator and both laws a second time. Tolerance: 1e-12 of each series' scale (max(1, max |reference|)), the
-bound the performance issue states. On this machine the two agree bit for bit (measured: difference 0.0 over the
-80 s cases); the tolerance leaves room for a BLAS that rounds a 3x3 product differently.
+What can differ is the compiler's work (numba's typing and lowering, LLVM, the BLAS numba links for the 3x3
+products), not the source. Tolerance: 1e-12 of each series' scale (max(1, max |reference|)), the bound the
+performance issue states. On this machine the two agree bit for bit (measured: difference 0.0); the tolerance
+leaves room for a BLAS that rounds a 3x3 product differently.
 """
 
 from __future__ import annotations

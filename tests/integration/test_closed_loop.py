@@ -65,25 +65,23 @@ def test_bad_mode_combinations_are_refused():
         simulate(s.config, s.mode)
 
 
-def test_command_delay_is_a_pure_delay_of_the_held_commands():
+@pytest.mark.parametrize("d", [0, 1, 3, 7])
+def test_command_delay_is_a_pure_delay_of_the_held_commands(d):
     """rates.command_delay_steps = d: the deflection and thrust rate applied over [k, k + 1] are those computed at
-    step k - d (trim before). Checked step by step on MultirateLoop against its own computed commands."""
-    from f18_sil.core.closed_loop import MultirateLoop
+    step k - d (trim before): the schedule's delay line against a FIFO queue, on random commands."""
+    import collections
 
-    d = 3
-    cfg = sc.load("paper-fc1-turn", ["duration_s=2", "maneuver.t_start_s=0.5",
-                                     f"rates.command_delay_steps={d}"]).config
-    loop = MultirateLoop(cfg)
-    computed, applied = [], []
-    for _ in range(2000):
-        loop.controls()
-        computed.append((loop.delta.copy(), loop.thrust_rate))
-        applied.append((loop.delta_applied.copy(), loop.thrust_rate_applied))
-        loop.step()
-    for k, (delta, tdot) in enumerate(applied):
-        want = computed[k - d] if k >= d else (np.zeros(3), 0.0)
-        assert np.array_equal(delta, want[0]) and tdot == want[1], k
-    assert np.max(np.abs([c[0] for c in computed])) > 1e-4  # the maneuver moved the surfaces
+    from f18_sil.core.schedule import Schedule, delay_line
+
+    rng = np.random.default_rng(d)
+    sched = Schedule(1e-3, 2, 20, d, 500)
+    held_delta, held_thrust, applied = np.zeros((d + 1, 3)), np.zeros(d + 1), np.zeros(4)
+    fifo = collections.deque([np.zeros(4)] * d)
+    for k in range(500):
+        cmd = rng.normal(size=4)
+        delay_line(sched, k, held_delta, held_thrust, cmd[:3], cmd[3], applied)
+        fifo.append(cmd)
+        assert np.array_equal(applied, fifo.popleft()), k
 
 
 def test_command_delay_is_validated():

@@ -318,3 +318,17 @@ def test_bad_group_is_refused_before_anything_starts(tmp_path, group):
                         "--bag-dir", str(tmp_path)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and f"--group = '{group}' is out of range" in r.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_readable_engine_in_the_graph_equals_the_core(tmp_path):
+    """Every node with ``engine = reference`` (the laws run as written, in Python): the bag equals the core's
+    multirate run bit for bit, as with the compiled nodes."""
+    scen = sc.load("paper-fc1-turn", ["duration_s=3", "maneuver.t_start_s=0.5"] + SETTING)
+    setup = prepare_run(scen, tmp_path, run_id="readable-3s", engine="reference")
+    with domain_lease() as domain:
+        state, reason, _ = run_composed(setup.manifest, setup.params_file, domain_id=domain)
+    assert state == "COMPLETED", reason
+    s, core = read_bag(setup.bag_dir).series, simulate(scen.config, "multirate", "reference")
+    np.testing.assert_array_equal(s["x"], core.x)
+    np.testing.assert_array_equal(s["delta_rad"], core.delta_rad)
+    assert np.max(np.abs(core.x[-1, 9:12])) > 1e-3  # the maneuver had started: a non-trivial comparison

@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from f18_inner_ctrl.core.inner import (DerivativeFilter, InnerGains, homogeneity_law, sat_vec, signed_power,
-                                       super_twisting)
+from f18_inner_ctrl.core.inner import (InnerGains, SurfaceLimits, homogeneity, inner_constants, inner_state,
+                                       on_outer_sample, rate_transition, sat, super_twisting)
 from f18_sil.core.errors import ParameterError
 
 
@@ -21,7 +21,7 @@ def test_homogeneity_reaches_zero_at_the_analytic_time():
     T = y0 ** (1 - mu) / (l * (1 - mu))
     dt = 1e-4
     y = np.array([y0, -y0, 0.25 * y0])
-    f = lambda v: homogeneity_law(v, g)  # noqa: E731
+    f = lambda v: np.array([homogeneity(y, l, mu, g.eps) for y in v])  # noqa: E731
     for k in range(int(0.9 * T / dt)):
         k1 = f(y); k2 = f(y + 0.5 * dt * k1); k3 = f(y + 0.5 * dt * k2); k4 = f(y + dt * k3)  # noqa: E702
         y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
@@ -48,7 +48,7 @@ def test_super_twisting_rejects_bounded_rate_disturbance(amp, w_frac, phase, s0)
     worst = 0.0
     for k in range(60000):
         t = k * dt
-        u_r, eta_dot = super_twisting(s, eta, g)
+        u_r, eta_dot = super_twisting(float(s[0]), float(eta[0]), g.p1, g.p2, g.eps)
         s = s + dt * (amp * math.sin(w * t + phase) + u_r)
         eta = eta + dt * eta_dot
         if t > 40.0:
@@ -57,26 +57,27 @@ def test_super_twisting_rejects_bounded_rate_disturbance(amp, w_frac, phase, s0)
 
 
 def test_sat_and_signed_power_edges():
-    s = np.array([np.nan, np.inf, -np.inf, 0.0, 5e-4, -2.0])
-    out = sat_vec(s, 1e-3)
+    out = [sat(v / 1e-3) for v in (np.nan, np.inf, -np.inf, 0.0, 5e-4, -2.0)]
     assert math.isnan(out[0])  # a nan is never turned into a hard-over
-    np.testing.assert_array_equal(out[1:], [1.0, -1.0, 0.0, 0.5, -1.0])
-    np.testing.assert_array_equal(signed_power(np.array([-8.0, 8.0]), 1.0 / 3.0), [2.0, 2.0])
-    assert np.all(np.isfinite(homogeneity_law(np.array([-1e-300, -3.0, 3.0]), InnerGains())))
+    assert out[1:] == [1.0, -1.0, 0.0, 0.5, -1.0]
+    # |y|^mu for a negative y: the sign comes from sat, never a complex or nan power
+    assert homogeneity(-8.0, 1.0, 1.0 / 3.0, 1e-3) == 2.0 and homogeneity(8.0, 1.0, 1.0 / 3.0, 1e-3) == -2.0
+    assert all(math.isfinite(homogeneity(y, 1.0, 6.0 / 7.0, 1e-3)) for y in (-1e-300, -3.0, 3.0))
 
 
-def test_derivative_filter_ramp():
-    """Eq. (43) on a ramp of slope c settles to c (the exact ZOH discretisation, tau = 5 ms, 2 ms steps)."""
-    f = DerivativeFilter(0.005, 0.002)
-    z = np.zeros(1)
+def test_derivative_filter_ramp(fc1):
+    """Eq. (43) on a ramp of slope c sampled every inner period settles to c (the exact ZOH discretisation,
+    tau = 5 ms, 2 ms steps)."""
+    K = inner_constants(fc1, InnerGains(tau_s=0.005), 0.002, 0.002, SurfaceLimits(enabled=False))
+    S = inner_state()
+    w_cmd, w_dot = np.empty(3), np.empty(3)
     c = 0.3
     for k in range(200):
-        u = np.array([c * k * 0.002])
-        out = f.output(u, z)
-        z = f.next_state(u, z)
+        on_outer_sample(S, K, np.array([c * k * 0.002, 0.0, 0.0]), k * 0.002)
+        rate_transition(S, K, k * 0.002, w_cmd, w_dot)
     # steady state of the sampled filter on a ramp: c * dt / (tau * alpha) (exactly, for this discretisation)
-    assert out[0] == pytest.approx(c * 0.002 / (0.005 * f.alpha), rel=1e-9)
-    assert out[0] == pytest.approx(c, rel=0.25)
+    assert w_dot[0] == pytest.approx(c * 0.002 / (0.005 * K.alpha_filter), rel=1e-9)
+    assert w_dot[0] == pytest.approx(c, rel=0.25)
 
 
 @pytest.mark.parametrize("kw,field", [({"L_p": 0.0}, "L_p"), ({"mu": (0.5, 1.0, 0.5)}, "mu"),

@@ -1,8 +1,8 @@
 """Limiters on non-finite and finite input (property tests), and the surface limits in a closed loop.
 
-Specification: sat() of the outer loop and sat_vec() of the inner loop map nan to nan and +-inf to +-1 (never a
-hard-over from a nan); limit_command() returns a non-finite command unchanged (the envelope check ends the run on
-it) and otherwise a value within the position limits that moved at most max_step from the previous one."""
+Specification: sat() of both loops maps nan to nan and +-inf to +-1 (never a hard-over from a nan); limit_command()
+returns a non-finite command unchanged (the envelope check ends the run on it) and otherwise a value within the
+position limits that moved at most max_step from the previous one."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from f18_inner_ctrl.core.inner import SurfaceLimits, limit_command, sat_vec
-from f18_outer_ctrl.core.smc import sat
+from f18_inner_ctrl.core.inner import SurfaceLimits, limit_command
+from f18_sim.core.saturation import sat
 from f18_sil.core import scenario as sc
 from f18_sil.core.closed_loop import simulate
 from f18_sil.core.errors import ParameterError
@@ -25,16 +25,17 @@ finite = st.floats(-1e6, 1e6)
 
 @given(s=any_float, eps=st.floats(1e-6, 1e3))
 def test_sat_nan_stays_nan_and_everything_else_is_within_one(s, eps):
-    v = sat(s, eps)
-    w = float(sat_vec(np.array([s]), eps)[0])
+    v = sat(s / eps)
     if math.isnan(s):
-        assert math.isnan(v) and math.isnan(w)
+        assert math.isnan(v)
     else:
-        assert -1.0 <= v <= 1.0 and -1.0 <= w <= 1.0
+        assert -1.0 <= v <= 1.0
         if math.isinf(s):
-            assert v == w == math.copysign(1.0, s)
+            assert v == math.copysign(1.0, s)
         elif abs(s / eps) < 1.0:
-            assert v == pytest.approx(s / eps) and w == pytest.approx(s / eps)
+            assert v == s / eps
+        else:
+            assert v == math.copysign(1.0, s)
 
 
 @given(cmd=any_float, prev=st.floats(-0.3, 0.3), lo=st.floats(-0.6, -0.01), hi=st.floats(0.01, 0.6),
@@ -82,23 +83,16 @@ def test_limits_bound_the_command_in_the_closed_loop():
 
 def test_actuator_lag_is_the_exact_first_order_step_response(fc1):
     """A constant command c through the lag: after n inner updates the sent command is c (1 - exp(-n T_i / tau))."""
-    from f18_inner_ctrl.core.inner import InnerController, InnerGains, InnerOutput
-    from f18_inner_ctrl.core.stepper import InnerStepper
+    from f18_inner_ctrl.core.inner import InnerGains, actuate, inner_constants, inner_state
 
     c = np.array([0.01, -0.02, 0.03])
-
-    class Const(InnerController):
-        def law(self, x, omega_v, omega_v_dot, xi, eta):
-            z = np.zeros(3)
-            return InnerOutput(c.copy(), z, z, z, z)
-
     tau, t_i = 0.02, 0.002
-    st = InnerStepper(Const(fc1, InnerGains()), t_i, 0.02, SurfaceLimits(enabled=False, lag_s=tau))
-    st.on_outer(np.zeros(3), 0.0)
-    x = np.zeros(13)
-    x[3] = fc1.V0_ft_s
+    K = inner_constants(fc1, InnerGains(), t_i, 0.02, SurfaceLimits(enabled=False, lag_s=tau))
+    S = inner_state()
     for n in range(1, 51):
-        sent = st.update(x, n * t_i).delta_rad
+        sent = c.copy()  # the law's command, held constant
+        actuate(S, K, sent, np.zeros(3))
+        S.delta[:] = sent
         np.testing.assert_allclose(sent, c * (1.0 - math.exp(-n * t_i / tau)), rtol=1e-12)
 
 

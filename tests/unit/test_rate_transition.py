@@ -13,37 +13,28 @@ import math
 import numpy as np
 import pytest
 
-from f18_inner_ctrl.core.inner import InnerController, InnerGains, InnerOutput
+from f18_inner_ctrl.core.inner import InnerGains, SurfaceLimits, inner_constants
 from f18_inner_ctrl.core.stepper import InnerStepper
+from f18_sim.core.eom import Plant
 
 T_I, T_O, TAU, SLOPE = 0.002, 0.02, 0.005, 0.01  # s, s, s, rad/s^2
 
 
-class _Spy(InnerController):
-    """Records the omega_v_dot the stepper hands to the law; the law itself is not under test here."""
-
-    def __init__(self, nominal, gains):
-        super().__init__(nominal, gains)
-        self.seen: list[float] = []
-
-    def law(self, x, omega_v, omega_v_dot, xi, eta):
-        self.seen.append(float(omega_v_dot[0]))
-        z = np.zeros(3)
-        return InnerOutput(z, z, z, z, z)
-
-
 def _omega_v_dot_over_one_period(fc1, source: str) -> np.ndarray:
-    ctrl = _Spy(fc1, InnerGains(tau_s=TAU, omega_v_dot_source=source))
-    st = InnerStepper(ctrl, T_I, T_O)
+    """The omega_v_dot the rate transition handed to the law at each inner step of the last outer period (the
+    stepper keeps the last update's intermediate values in its state's ``work`` rows)."""
+    st = InnerStepper(inner_constants(fc1, InnerGains(tau_s=TAU, omega_v_dot_source=source), T_I, T_O,
+                                      SurfaceLimits(enabled=False)))
     n_per = round(T_O / T_I)
-    x = np.zeros(13)
-    x[3] = fc1.V0_ft_s
+    x = Plant(fc1).trim_state()
+    seen = []
     for j in range(100):  # 2 s: the filter's transient is long gone
         t_outer = j * T_O
         st.on_outer(np.array([SLOPE * t_outer, 0.0, 0.0]), t_outer)
         for k in range(n_per):
             st.update(x, t_outer + k * T_I)
-    return np.array(ctrl.seen[-n_per:]) / SLOPE
+            seen.append(float(st.S.work[1, 0]))
+    return np.array(seen[-n_per:]) / SLOPE
 
 
 def test_eq43_filter_ripple_matches_the_analytic_periodic_solution(fc1):

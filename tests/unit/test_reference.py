@@ -12,10 +12,10 @@ from f18_sil.core.errors import ScenarioError
 
 def run(gen, t_end, dt=1e-3):
     st = ReferenceStepper(gen, dt, [0.0, 0.0, -30000.0])
-    out = [st.r]
+    out = [st.r.copy()]
     for _ in range(int(round(t_end / dt))):
-        st.advance()
-        out.append(st.r)
+        st.next_rows(1)
+        out.append(st.r.copy())
     return np.array(out)
 
 
