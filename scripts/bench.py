@@ -313,7 +313,7 @@ def adjacent_bound_us(where: str, n: int) -> float:
 
 def graph_rows(duration_s: float, n_round_trips: int, work: Path, max_steal_pct: float | None = None,
                max_wait_s: float = 600.0) -> list[dict]:
-    from f18_sil.ros.run import expected_counts
+    from f18_sil.core.schedule import Schedule
 
     rows = []
     for label, extra, bound_where in (("graph lockstep, multi-process", [], "two processes"),
@@ -345,7 +345,7 @@ def graph_rows(duration_s: float, n_round_trips: int, work: Path, max_steal_pct:
         n_end = int(round(min(duration_s, st.get("sim_s") or duration_s) * 1000))
         if res["end"] != "COMPLETED":
             n_end -= n_end % 20
-        exp = expected_counts(n_end / 1000, 1000, 500, 50)
+        exp = Schedule(1e-3, 2, 20, 0, n_end).expected_counts()
         row = {"stage": label, "end": res["end"], "sim_s": st.get("sim_s"), "wall_s": st.get("wall_s"),
                "real_time_factor": st.get("real_time_factor_achieved"),
                "inner_latency_p50_ms": st.get("inner", {}).get("latency", {}).get("p50_ms"),

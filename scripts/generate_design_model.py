@@ -81,10 +81,11 @@ def render() -> str:
     ]
     def code(e: sp.Expr) -> str:
         # squares as products: the compiler turns x**2 into x*x, which differs from libm pow(x, 2) in the last bit
-        # for about 0.1% of inputs; with products the fast path (f18_sil.core.fast) reproduces this file bit for bit
+        # for about 0.1% of inputs; with products the compiled engine (f18_sil.core.compiled) reproduces this file
+        # bit for bit
         text = re.sub(r"\b([A-Za-z_]\w*)\*\*2\b(?!\.)", r"(\1*\1)", printer.doprint(e))
         if "**" in text:
-            raise SystemExit(f"generate_design_model: a power the fast path cannot reproduce exactly: {text}")
+            raise SystemExit(f"generate_design_model: a power the compiled engine cannot reproduce exactly: {text}")
         return text
 
     for sym, e in subs:

@@ -150,8 +150,7 @@ class InnerConstants(NamedTuple):
     eps: float  # the boundary layer of sat
     B0_inv: np.ndarray  # B_omega*^-1 at V0 (3, 3)
     V0_ft_s: float
-    c_nominal: tuple  # the nominal plant's coefficients (f_omega*, when f_omega_nominal)
-    f_omega_nominal: bool
+    f_omega_nominal: bool  # f_omega* of the nominal model (its coefficients passed to the law beside these)
     foh: bool  # the rate transition: first-order hold (True) or the Eq. (43) filter
     tau_s: float  # Eq. (43)
     alpha_filter: float  # Eq. (43) discretised exactly over dt_s: 1 - exp(-dt_s / tau_s)
@@ -186,11 +185,12 @@ def inner_state() -> InnerState:
                       np.zeros(3, dtype=np.bool_), np.zeros(2), np.zeros((5, 3)))
 
 
-def inner_law(x, w_cmd, w_dot, xi, eta, K: InnerConstants, delta, xi_dot, eta_dot) -> None:  # type: ignore[no-untyped-def]
+def inner_law(x, w_cmd, w_dot, xi, eta, K: InnerConstants, c_nominal: tuple, delta, xi_dot, eta_dot) -> None:  # type: ignore[no-untyped-def]
     """Eqs. (30), (31), (33), (36), (38), (39) at state ``x`` for the commanded rates ``w_cmd`` and their derivative
-    ``w_dot``: the deflections into ``delta``, the memory's derivatives into ``xi_dot``, ``eta_dot``."""
+    ``w_dot``: the deflections into ``delta``, the memory's derivatives into ``xi_dot``, ``eta_dot``. ``c_nominal``:
+    the nominal plant's coefficients (:attr:`f18_sim.core.eom.Plant.coefficients`), for f_omega*."""
     if K.f_omega_nominal:
-        f_om = rates_rhs(x, 0.0, 0.0, 0.0, K.c_nominal)
+        f_om = rates_rhs(x, 0.0, 0.0, 0.0, c_nominal)
     else:
         f_om = (0.0, 0.0, 0.0)  # ERRATA E9: the paper sets the nominal f_omega* to zero
     v = np.empty(3)
@@ -255,12 +255,12 @@ def actuate(S: InnerState, K: InnerConstants, delta, eta_dot) -> None:  # type: 
                 eta_dot[1] = 0.0
 
 
-def inner_update(S: InnerState, K: InnerConstants, x, t_s: float) -> None:  # type: ignore[no-untyped-def]
+def inner_update(S: InnerState, K: InnerConstants, c_nominal: tuple, x, t_s: float) -> None:  # type: ignore[no-untyped-def]
     """One inner period at ``t_s``: the rate transition, the law, xi and eta by forward Euler over ``K.dt_s``, the
     actuator; the command sent is ``S.delta`` afterwards."""
     w_cmd, w_dot, delta, xi_dot, eta_dot = S.work[0], S.work[1], S.work[2], S.work[3], S.work[4]
     rate_transition(S, K, t_s, w_cmd, w_dot)
-    inner_law(x, w_cmd, w_dot, S.xi, S.eta, K, delta, xi_dot, eta_dot)
+    inner_law(x, w_cmd, w_dot, S.xi, S.eta, K, c_nominal, delta, xi_dot, eta_dot)
     for i in range(3):
         S.xi[i] = S.xi[i] + K.dt_s * xi_dot[i]
     actuate(S, K, delta, eta_dot)
@@ -294,8 +294,8 @@ def inner_constants(nominal: F18Params, gains: InnerGains, dt_s: float, dt_outer
     g = gains
     return InnerConstants(
         tuple(float(v) for v in g.l), tuple(float(v) for v in g.mu), g.p1, g.p2, float(g.eps),
-        np.linalg.inv(nominal_B0(nominal)), float(nominal.V0_ft_s), Plant(nominal).coefficients,
-        bool(g.f_omega_nominal), g.omega_v_dot_source == "foh", float(g.tau_s), 1.0 - math.exp(-dt_s / g.tau_s),
+        np.linalg.inv(nominal_B0(nominal)), float(nominal.V0_ft_s), bool(g.f_omega_nominal),
+        g.omega_v_dot_source == "foh", float(g.tau_s), 1.0 - math.exp(-dt_s / g.tau_s),
         float(dt_s), float(dt_outer_s), 1.0 - math.exp(-dt_s / limits.lag_s) if limits.lag_s > 0.0 else 0.0,
         bool(limits.enabled), bool(limits.anti_windup), lo, hi, step)
 
@@ -307,10 +307,12 @@ class InnerController:
         self.gains = gains
         self.nominal = nominal
         self.constants = inner_constants(nominal, gains, 1.0, 1.0, SurfaceLimits(enabled=False))
+        self.c_nominal = Plant(nominal).coefficients
 
     def law(self, x: FloatArray, omega_v: FloatArray, omega_v_dot: FloatArray, xi: FloatArray, eta: FloatArray
             ) -> InnerOutput:
         delta, xi_dot, eta_dot = np.empty(3), np.empty(3), np.empty(3)
         inner_law(np.asarray(x, dtype=float), np.asarray(omega_v, dtype=float), np.asarray(omega_v_dot, dtype=float),
-                  np.asarray(xi, dtype=float), np.asarray(eta, dtype=float), self.constants, delta, xi_dot, eta_dot)
+                  np.asarray(xi, dtype=float), np.asarray(eta, dtype=float), self.constants, self.c_nominal, delta,
+                  xi_dot, eta_dot)
         return InnerOutput(delta, xi_dot, eta_dot)

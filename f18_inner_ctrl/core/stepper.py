@@ -17,14 +17,16 @@ from numpy.typing import NDArray
 from f18_inner_ctrl.core.inner import (InnerConstants, InnerGains, SurfaceLimits, inner_constants,
                                        inner_state, inner_update,
                                        on_outer_sample)
+from f18_sim.core.eom import Plant
 from f18_sim.core.params import F18Params
 
 FloatArray = NDArray[np.float64]
 
 
 class InnerStepper:
-    def __init__(self, constants: InnerConstants, jit: Callable = lambda f: f) -> None:  # type: ignore[type-arg]
+    def __init__(self, constants: InnerConstants, c_nominal: tuple, jit: Callable = lambda f: f) -> None:  # type: ignore[type-arg]
         self.K = constants
+        self.c_nominal = c_nominal  # the nominal plant's coefficients (f_omega*)
         self.S = inner_state()
         self._update, self._on_outer = jit(inner_update), jit(on_outer_sample)
 
@@ -32,7 +34,8 @@ class InnerStepper:
     def of(cls, nominal: F18Params, gains: InnerGains, dt_inner_s: float, dt_outer_s: float,
            limits: SurfaceLimits = SurfaceLimits(), delta_e_trim_rad: float = 0.0,
            jit: Callable = lambda f: f) -> InnerStepper:  # type: ignore[type-arg]
-        return cls(inner_constants(nominal, gains, dt_inner_s, dt_outer_s, limits, delta_e_trim_rad), jit)
+        return cls(inner_constants(nominal, gains, dt_inner_s, dt_outer_s, limits, delta_e_trim_rad),
+                   Plant(nominal).coefficients, jit)
 
     def on_outer(self, omega_v: FloatArray, t_s: float) -> None:
         """A new outer sample omega_v(t_s)."""
@@ -40,5 +43,5 @@ class InnerStepper:
 
     def update(self, x: FloatArray, t_s: float) -> FloatArray:
         """The command sent at ``t_s`` (a copy of the state's ``delta``)."""
-        self._update(self.S, self.K, np.asarray(x, dtype=float), float(t_s))
+        self._update(self.S, self.K, self.c_nominal, np.asarray(x, dtype=float), float(t_s))
         return self.S.delta.copy()

@@ -128,11 +128,11 @@ def segment_at(t_s: float, seg_starts) -> int:  # type: ignore[no-untyped-def]
     return seg
 
 
-def reference_step(t_s: float, r, segs, lam, dt: float) -> None:  # type: ignore[no-untyped-def]
+def reference_step(t_s: float, r, segs, lam, dt: float, work) -> None:  # type: ignore[no-untyped-def]
     """The reference state ``r`` at t_s advanced in place by one RK4 step of ``dt``, on the command segment of the
-    step's midpoint (a step never straddles a command jump)."""
+    step's midpoint (a step never straddles a command jump). ``work``: scratch rows (5, 12) for the stages."""
     seg = segment_at(t_s + 0.5 * dt, segs[:, 0])
-    k1, k2, k3, k4, s = np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(12)
+    k1, k2, k3, k4, s = work[0], work[1], work[2], work[3], work[4]
     reference_derivative(t_s, r, seg, segs, lam, k1)
     for i in range(12):
         s[i] = r[i] + (0.5 * dt) * k1[i]
@@ -175,7 +175,7 @@ N_ROW_COLUMNS = 17
 def reference_rows(r, k0: int, dt: float, segs, lam, rows) -> None:  # type: ignore[no-untyped-def]
     """Rows k0 .. k0 + len(rows) - 1 of the reference into ``rows``, advancing the state ``r`` (at step k0 on
     entry) to the step after the last row."""
-    R = np.empty((4, 3))
+    R, work = np.empty((4, 3)), np.empty((5, N_REF_STATES))
     for j in range(rows.shape[0]):
         k = k0 + j
         t = k * dt
@@ -186,7 +186,7 @@ def reference_rows(r, k0: int, dt: float, segs, lam, rows) -> None:  # type: ign
             for i in range(3):
                 rows[j, 2 + 3 * a + i] = R[a, i]
         rows[j, 14], rows[j, 15], rows[j, 16] = r[0], r[3], r[6]
-        reference_step(t, r, segs, lam, dt)
+        reference_step(t, r, segs, lam, dt, work)
 
 
 class ReferenceGenerator:

@@ -240,7 +240,7 @@ def inner_constants_of(cfg: ClosedLoopConfig) -> InnerConstants:
 
 
 def inner_stepper(cfg: ClosedLoopConfig, engine: str = "fast") -> InnerStepper:
-    return InnerStepper(inner_constants_of(cfg), jit_of(engine))
+    return InnerStepper(inner_constants_of(cfg), Plant(cfg.nominal_inner).coefficients, jit_of(engine))
 
 
 STEPPERS = {"plant": plant_stepper, "reference": reference_stepper, "outer": outer_stepper, "inner": inner_stepper}
@@ -293,7 +293,8 @@ def simulate_multirate(cfg: ClosedLoopConfig, engine: str = "fast") -> RunResult
     fail = np.full(N_STATES, np.nan)
     end, rows, cond, code = run(x0.copy(), plant.coefficients, accel_coefficients(plant, cfg.accel_source),
                                 cfg.accel_source != "design", refgen.initial_state(x0[IX:IZ + 1]), refgen.segs,
-                                refgen.lam, ko, inner_constants_of(cfg), envelope_constants(cfg), sched, out, fail)
+                                refgen.lam, ko, inner_constants_of(cfg), Plant(cfg.nominal_inner).coefficients,
+                                envelope_constants(cfg), sched, out, fail)
     reason, t_fail = "completed", rows * sched.dt_s
     if end == BAD_STATE:
         reason = cfg.envelope.state_message(code, fail, cfg.truth.alpha0_rad, t_fail)

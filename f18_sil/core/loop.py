@@ -45,17 +45,18 @@ class Series(NamedTuple):
 
 
 def run_loop(x, c_truth: tuple, c_accel: tuple, use_meas: bool, r, segs, lam, KO: OuterConstants,  # type: ignore[no-untyped-def]
-             KI: InnerConstants, env: tuple, sched: Schedule, out: Series, fail) -> tuple:
+             KI: InnerConstants, c_inner: tuple, env: tuple, sched: Schedule, out: Series, fail) -> tuple:
     """The run from x(0) = ``x`` and the reference state ``r`` (both advanced in place) over ``sched.n_steps``.
 
     Returns (end, rows recorded, cond(B_s), check code): ``end`` one of COMPLETED, BAD_STATE (x(k) outside: the code
     of :func:`state_violation`), SINGULAR_B_S, BAD_COMMAND (the code of :func:`command_violation`); ``fail`` holds
     the state, or the applied commands (delta, thrust rate), at the step the run ended."""
     xn = np.empty(N_STATES)
-    R = np.empty((4, 3))
+    R, ref_work = np.empty((4, 3)), np.empty((5, 12))
     integrals, s1, f_s, integrand = np.zeros(4), np.zeros(4), np.empty(4), np.empty(4)
     B_s, u_c = np.empty((4, 4)), np.zeros(4)
     S = inner_state()
+    delta_computed, omega_v = S.delta, S.omega_v  # views of the inner state (changed in place by its updates)
     held_delta, held_thrust = np.zeros((sched.delay + 1, 3)), np.zeros(sched.delay + 1)
     applied = np.zeros(4)  # the commands in force: delta, thrust rate (trim before the first)
     a_meas = np.zeros(3)
@@ -78,8 +79,8 @@ def run_loop(x, c_truth: tuple, c_accel: tuple, use_meas: bool, r, segs, lam, KO
             thrust_rate = u_c[0]
             on_outer_sample(S, KI, u_c[1:], t)
         if inner_fires(sched, k):
-            inner_update(S, KI, x, t)
-        delay_line(sched, k, held_delta, held_thrust, S.delta, thrust_rate, applied)
+            inner_update(S, KI, c_inner, x, t)
+        delay_line(sched, k, held_delta, held_thrust, delta_computed, thrust_rate, applied)
         code = command_violation(applied, applied[3], env)
         if code:
             fail[:4] = applied
@@ -89,7 +90,7 @@ def run_loop(x, c_truth: tuple, c_accel: tuple, use_meas: bool, r, segs, lam, KO
             out_x[k, i] = x[i]
         for i in range(3):
             out_delta[k, i] = applied[i]
-            out_omega[k, i] = S.omega_v[i]
+            out_omega[k, i] = omega_v[i]
             out_X1r[k, i] = R[0, i]
         out_thrust[k] = applied[3]
         for i in range(4):
@@ -98,5 +99,5 @@ def run_loop(x, c_truth: tuple, c_accel: tuple, use_meas: bool, r, segs, lam, KO
         if k < sched.n_steps:
             rk4_plant(x, applied[0], applied[1], applied[2], applied[3], c_truth, sched.dt_s, xn)
             x[:] = xn
-            reference_step(t, r, segs, lam, sched.dt_s)
+            reference_step(t, r, segs, lam, sched.dt_s, ref_work)
     return COMPLETED, sched.n_steps + 1, 0.0, 0

@@ -53,7 +53,7 @@ def prepare_run(scen: sc.Scenario, bag_root: Path, run_id: str | None = None, co
                 engine: str = "fast", node_params: dict[str, Any] | None = None) -> RunSetup:
     from f18_sil.core.safe_io import OutputError
     from f18_sil.ros.rosparams import write_params_file
-    from f18_sil.ros.run import expected_counts
+    from f18_sil.core.closed_loop import schedule_of
 
     cfg = scen.config
     run_id = run_id or f"{scen.name}-{time.strftime('%Y%m%dT%H%M%S', time.gmtime())}-{os.getpid()}"
@@ -75,7 +75,7 @@ def prepare_run(scen: sc.Scenario, bag_root: Path, run_id: str | None = None, co
         r = cfg.rates
         manifest = {
             "run_id": run_id, "bag_dir": str(bag_dir), "dt_ns": round(1e9 / r.plant_hz),
-            "expected_counts": expected_counts(cfg.duration_s, r.plant_hz, r.inner_hz, r.outer_hz),
+            "expected_counts": schedule_of(cfg).expected_counts(),
             "scenario_yaml": yaml.safe_dump(scen.resolved, sort_keys=False),
             "params_json": json.dumps(cfg.truth.to_dict()), "compression": compression, "engine": engine,
             # measured: 35 MB per simulated minute uncompressed; the recorder refuses to start below 1 MB per second

@@ -13,9 +13,8 @@ so the inner loop always uses the outer sample of the same step k (as the core's
 run is bit-identical to it. Controllers are driven by the state messages (the step index is in the message), never
 by sim-time timers. The bag still holds every plant step (the blocks), at a fraction of the messages.
 
-``engine`` (a ROS parameter of every node, default ``fast``): the steppers' arithmetic runs through the compiled
-functions of :mod:`f18_sil.core.fast` (bit for bit the same); ``reference`` runs the readable steppers, for a user
-who edits a law there.
+``engine`` (a ROS parameter of every node, default ``fast``): the core steppers' step functions compiled
+(:mod:`f18_sil.core.compiled`); ``reference`` runs the same functions as written, in Python (bit for bit the same).
 
 Liveness, on the steady clock (``time.monotonic``) and keyed on the commands' own step index: in lockstep a command
 missing for longer than ``lockstep_timeout_s`` ends the run ABORTED (a node that died or hangs); in real time a late

@@ -31,23 +31,6 @@ from f18_sil.ros.stop import ABORT_ACK_S, STOP, abort_reason
 EXIT_OK, EXIT_INTERNAL, EXIT_REJECTED, EXIT_ABORTED = 0, 1, 2, 3
 
 
-def expected_counts(duration_s: float, plant_hz: float, inner_hz: float, outer_hz: float,
-                    namespace: str = "/f18") -> dict[str, int]:
-    """Messages a completed lockstep run publishes on each topic (run_status: RUNNING and the end state). Blocks
-    and /clock go out at the ticks of their loop and at the last step."""
-    n = int(round(duration_s * plant_hz))
-    n_in, n_out = round(plant_hz / inner_hz), round(plant_hz / outer_hz)
-    ns = namespace.rstrip("/")
-
-    def ticks(m: int) -> int:
-        return n // m + 1 + (1 if n % m else 0)
-
-    return {"/clock": ticks(n_out), f"{ns}/state": ticks(n_in), f"{ns}/reference": n // n_out + 1,
-            f"{ns}/odom": ticks(n_out), f"{ns}/outer_state": n // n_out + 1, f"{ns}/surface_cmd": n // n_in + 1,
-            f"{ns}/omega_v_cmd": n // n_out + 1,
-            f"{ns}/thrust_rate_cmd": n // n_out + 1, f"{ns}/run_status": 2, f"{ns}/ready": 3}
-
-
 def spin_until(executor: Any, done: Any, poll_s: float = 0.05, plant: Any = None) -> None:
     """Spin until ``done()`` is true or the context shuts down (SIGINT).
 

@@ -72,7 +72,7 @@ _FLIGHT, _FORCE, _MOMENT = slice(0, 6), slice(6, 19), slice(19, 42)  # the three
 
 
 # The right-hand side is written as plain functions of scalars and a coefficient tuple, so that one source serves
-# the readable path (interpreted) and the compiled fast path (f18_sil.core.fast compiles these same functions).
+# the readable engine (interpreted) and the compiled one (f18_sil.core.compiled compiles these same functions).
 
 def forces(V: float, alpha: float, beta: float, da: float, dr: float, de: float, c: tuple) -> tuple:
     """Lift, drag and side force Q (= -Y_wind, ERRATA E4) of Eq. (3) [lbf]."""
@@ -95,7 +95,7 @@ def rates_rhs(x, da: float, dr: float, de: float, c: tuple) -> tuple:
     V, gamma, chi, mu, alpha, beta = x[IV], x[IGAMMA], x[ICHI], x[IMU], x[IALPHA], x[IBETA]
     p, q, r = x[IP], x[IQ], x[IR]
     vr = V / V0_ft_s
-    k2 = vr * vr  # a product, not ** 2: libm pow(x, 2) differs from x*x in the last bit (f18_sil.core.fast)
+    k2 = vr * vr  # a product, not ** 2: libm pow(x, 2) differs from x*x in the last bit
     dal, dV = alpha - alpha0_rad, V - V0_ft_s
     theta, phi = euler_angles(chi, gamma, mu, alpha, beta)
     pd = k2 * (l_beta * beta + l_q * q + l_r * r + (l_betaalpha * beta + l_ralpha * r) * dal

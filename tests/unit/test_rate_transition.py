@@ -24,7 +24,7 @@ def _omega_v_dot_over_one_period(fc1, source: str) -> np.ndarray:
     """The omega_v_dot the rate transition handed to the law at each inner step of the last outer period (the
     stepper keeps the last update's intermediate values in its state's ``work`` rows)."""
     st = InnerStepper(inner_constants(fc1, InnerGains(tau_s=TAU, omega_v_dot_source=source), T_I, T_O,
-                                      SurfaceLimits(enabled=False)))
+                                      SurfaceLimits(enabled=False)), Plant(fc1).coefficients)
     n_per = round(T_O / T_I)
     x = Plant(fc1).trim_state()
     seen = []
