@@ -17,6 +17,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from f18_sim.core.config import Key, keyed
 from f18_sim.core.errors import ParameterError, SingularInputMatrixError, out_of_range
 from f18_sim.core.eom import IP, IV, Plant, rates_rhs
 from f18_sim.core.params import F18Params
@@ -26,32 +27,61 @@ FloatArray = NDArray[np.float64]
 OMEGA_V_DOT_SOURCES = ("filter", "foh")
 
 
+#: The inner loop's scenario keys (section ``inner``), declared once.
+INNER_KEYS = (
+    Key("l1", "number", 1.0, "Eq. (33) gain, p axis", "", lo=0.0),
+    Key("l2", "number", 1.2, "Eq. (33) gain, q axis", "", lo=0.0),
+    Key("l3", "number", 1.3, "Eq. (33) gain, r axis", "", lo=0.0),
+    Key("mu1", "number", 6.0 / 7.0, "Eq. (33) exponent, p axis (ERRATA E7)", "", lo=0.0, hi=1.0, hi_open=True),
+    Key("mu2", "number", 6.0 / 7.0, "Eq. (33) exponent, q axis", "", lo=0.0, hi=1.0, hi_open=True),
+    Key("mu3", "number", 6.0 / 7.0, "Eq. (33) exponent, r axis", "", lo=0.0, hi=1.0, hi_open=True),
+    Key("L_p", "number", 0.2, "Eq. (39): p1 = 1.5 sqrt(L_p), p2 = 1.1 L_p (ERRATA E8)", "1/s^2", lo=0.0),
+    Key("eps", "number", 0.001, "boundary layer of sat in Eqs. (35), (39)", "rad/s", lo=0.0),
+    Key("tau_s", "number", 0.005, "Eq. (43) time constant; at least two inner periods", "s", lo=0.0),
+    Key("f_omega_nominal", "bool", False, "false: the paper's f_omega* = 0 (ERRATA E9); true: the nominal model's"),
+    Key("omega_v_dot_source", "choice", "foh", "multirate rate transition: first-order hold (ERRATA E14) or the Eq. "
+        "(43) filter on the held omega_v; the continuous mode always uses Eq. (43)", choices=OMEGA_V_DOT_SOURCES),
+)
+INNER = keyed(INNER_KEYS)
+SURFACES = ("aileron", "rudder", "stabilator")
+#: The actuator keys (section ``actuators``), declared once. Source of the nine limits: SURFACE_LIMITS_SOURCE.
+ACTUATOR_KEYS = (
+    Key("limits", "bool", True, "position and rate limits of the inner loop's command, every inner period"),
+    Key("anti_windup", "bool", True, "hold the super-twisting eta of an axis while a surface acting on it is "
+        "limited"),
+    Key("lag_s", "number", 0.0, "first-order actuator lag on the command before the limits (0: none)", "s",
+        lo=0.0, hi=1.0, lo_open=False),
+) + tuple(
+    Key(f"{s}_{what}", "number", default, doc, unit, lo=lo, hi=hi, lo_open=lo_open)
+    for s, (mn, mx, rate) in zip(SURFACES, ((-25.0, 42.0, 100.0), (-30.0, 30.0, 82.0), (-24.0, 10.5, 40.0)))
+    for what, default, doc, unit, lo, hi, lo_open in (
+        ("min_deg", mn, f"{s} lower position limit (absolute angle)", "deg", -90.0, 90.0, False),
+        ("max_deg", mx, f"{s} upper position limit (absolute angle)", "deg", -90.0, 90.0, False),
+        ("rate_deg_s", rate, f"{s} rate limit", "deg/s", 0.0, 10000.0, True)))
+ACTUATORS = keyed(ACTUATOR_KEYS)
+
+
 @dataclass(frozen=True)
 class InnerGains:
-    """Paper values by default. ``f_omega_nominal``: False is the paper's f_omega* = 0 (ERRATA E9)."""
+    """The gains of Eqs. (33)-(43) (:data:`INNER_KEYS`; paper values by default). ``f_omega_nominal``: False is the
+    paper's f_omega* = 0 (ERRATA E9)."""
 
-    l: tuple[float, float, float] = (1.0, 1.2, 1.3)
-    mu: tuple[float, float, float] = (6.0 / 7.0, 6.0 / 7.0, 6.0 / 7.0)
-    L_p: float = 0.2
-    eps: float = 0.001
-    tau_s: float = 0.005
-    f_omega_nominal: bool = False
-    omega_v_dot_source: str = "filter"
+    l: tuple[float, float, float] = (INNER["l1"].default, INNER["l2"].default, INNER["l3"].default)
+    mu: tuple[float, float, float] = (INNER["mu1"].default, INNER["mu2"].default, INNER["mu3"].default)
+    L_p: float = INNER["L_p"].default
+    eps: float = INNER["eps"].default
+    tau_s: float = INNER["tau_s"].default
+    f_omega_nominal: bool = INNER["f_omega_nominal"].default
+    omega_v_dot_source: str = INNER["omega_v_dot_source"].default
 
     def __post_init__(self) -> None:
-        if len(self.l) != 3 or any(not math.isfinite(v) or v <= 0.0 for v in self.l):
-            raise ParameterError(out_of_range("inner.l", self.l, "3 numbers > 0 (Eq. 34 Hurwitz)"))
-        if len(self.mu) != 3 or any(not math.isfinite(v) or not 0.0 < v < 1.0 for v in self.mu):
-            raise ParameterError(out_of_range("inner.mu", self.mu, "3 numbers in (0, 1)"))
-        if not math.isfinite(self.L_p) or self.L_p <= 0.0:
-            raise ParameterError(out_of_range("inner.L_p", self.L_p, "> 0"))
-        if not math.isfinite(self.eps) or self.eps <= 0.0:
-            raise ParameterError(out_of_range("inner.eps", self.eps, "> 0"))
-        if not math.isfinite(self.tau_s) or self.tau_s <= 0.0:
-            raise ParameterError(out_of_range("inner.tau_s", self.tau_s, "> 0"))
-        if self.omega_v_dot_source not in OMEGA_V_DOT_SOURCES:
-            raise ParameterError(out_of_range("inner.omega_v_dot_source", self.omega_v_dot_source,
-                                              f"one of {OMEGA_V_DOT_SOURCES}"))
+        for name, values in (("l", self.l), ("mu", self.mu)):
+            if len(values) != 3:
+                raise ParameterError(out_of_range(f"inner.{name}", values, "3 numbers (p, q, r axes)"))
+            for i, v in enumerate(values):
+                INNER[f"{name}{i + 1}"].check(v, f"inner.{name}{i + 1}")
+        for n in ("L_p", "eps", "tau_s", "f_omega_nominal", "omega_v_dot_source"):
+            INNER[n].check(getattr(self, n), f"inner.{n}")
 
     @property
     def p1(self) -> float:
@@ -88,23 +118,21 @@ class SurfaceLimits:
     ``anti_windup``: the super-twisting integrator eta of an axis is held while a surface acting on it is limited
     (stabilator: q; aileron or rudder: p and r)."""
 
-    enabled: bool = True
-    anti_windup: bool = True
-    lag_s: float = 0.0  # first-order actuator lag on the command (0: none), applied before the limits
-    min_deg: tuple[float, float, float] = (-25.0, -30.0, -24.0)
-    max_deg: tuple[float, float, float] = (42.0, 30.0, 10.5)
-    rate_deg_s: tuple[float, float, float] = (100.0, 82.0, 40.0)
+    enabled: bool = ACTUATORS["limits"].default
+    anti_windup: bool = ACTUATORS["anti_windup"].default
+    lag_s: float = ACTUATORS["lag_s"].default  # first-order actuator lag on the command (0: none), before the limits
+    min_deg: tuple[float, float, float] = tuple(ACTUATORS[f"{s}_min_deg"].default for s in SURFACES)  # type: ignore[assignment]
+    max_deg: tuple[float, float, float] = tuple(ACTUATORS[f"{s}_max_deg"].default for s in SURFACES)  # type: ignore[assignment]
+    rate_deg_s: tuple[float, float, float] = tuple(ACTUATORS[f"{s}_rate_deg_s"].default for s in SURFACES)  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.lag_s) and 0.0 <= self.lag_s <= 1.0):
-            raise ParameterError(out_of_range("actuators.lag_s", self.lag_s, "[0, 1] s (0: no lag)"))
-        for i, n in enumerate(("aileron", "rudder", "stabilator")):
-            lo, hi, rate = self.min_deg[i], self.max_deg[i], self.rate_deg_s[i]
-            if not (math.isfinite(lo) and math.isfinite(hi) and -90.0 <= lo < hi <= 90.0):
-                raise ParameterError(out_of_range(f"actuators.{n}_min_deg/{n}_max_deg", (lo, hi),
-                                                  "-90 <= min < max <= 90 deg"))
-            if not (math.isfinite(rate) and 0.0 < rate <= 10000.0):
-                raise ParameterError(out_of_range(f"actuators.{n}_rate_deg_s", rate, "(0, 10000] deg/s"))
+        ACTUATORS["lag_s"].check(self.lag_s, "actuators.lag_s")
+        for i, n in enumerate(SURFACES):
+            for what, values in (("min_deg", self.min_deg), ("max_deg", self.max_deg), ("rate_deg_s", self.rate_deg_s)):
+                ACTUATORS[f"{n}_{what}"].check(values[i], f"actuators.{n}_{what}")
+            if not self.min_deg[i] < self.max_deg[i]:
+                raise ParameterError(out_of_range(f"actuators.{n}_min_deg/{n}_max_deg", (self.min_deg[i],
+                                                  self.max_deg[i]), "min < max"))
 
     def bounds(self, delta_e_trim_rad: float, dt_inner_s: float) -> tuple[tuple[float, ...], tuple[float, ...],
                                                                             tuple[float, ...]]:

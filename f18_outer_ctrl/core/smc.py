@@ -16,43 +16,64 @@ from numpy.typing import NDArray
 
 from f18_outer_ctrl.core._design_model_generated import design_terms
 from f18_refgen.core.reference import Reference
+from f18_sim.core.config import Key, keyed
 from f18_sim.core.errors import ParameterError, SingularInputMatrixError, out_of_range
 from f18_sim.core.eom import IALPHA, IBETA, ICHI, IGAMMA, IMU, IT, IV, IX
 from f18_sim.core.params import F18Params
 from f18_sim.core.saturation import sat
+from f18_sim.core.stepper import ACCEL_SOURCES
 
 FloatArray = NDArray[np.float64]
 MAX_CONDITION_B_S = 1e10
+EPS_KEYS = ("eps_x", "eps_y", "eps_z", "eps_beta")
+
+
+#: The outer loop's scenario keys (section ``outer``), declared once: the gains' defaults and checks come from here.
+OUTER_KEYS = (
+    Key("k_v0", "number", 3.375, "Eq. (12) gain of the integral of the position error; with k_v1, k_v2: "
+        "s^3 + k_v2 s^2 + k_v1 s + k_v0 Hurwitz, k_v2 k_v1 > k_v0 (paper: (s + 1.5)^3)", "1/s^3", lo=0.0),
+    Key("k_v1", "number", 6.75, "Eq. (12) gain of the position error", "1/s^2", lo=0.0),
+    Key("k_v2", "number", 4.5, "Eq. (12) gain of the velocity error", "1/s", lo=0.0),
+    Key("k_b0", "number", 1.5, "Eq. (12) gain of the integral of beta", "1/s", lo=0.0),
+    Key("K1", "number", 1.5, "Eq. (21) switching gain (ERRATA E6)", "", lo=0.0, lo_open=False),
+    Key("K2", "number", 1.5, "Eq. (21) linear gain", "1/s", lo=0.0),
+    Key("eps_x", "number", 3.0, "boundary layer of sat(s1/eps), x channel (ERRATA E11, E13)", "ft/s^2", lo=0.0),
+    Key("eps_y", "number", 3.0, "boundary layer, y channel", "ft/s^2", lo=0.0),
+    Key("eps_z", "number", 3.0, "boundary layer, z channel", "ft/s^2", lo=0.0),
+    Key("eps_beta", "number", 0.1, "boundary layer, beta channel", "rad", lo=0.0),
+    Key("accel_source", "choice", "measured_no_surface", "the X1'' in s1 (ERRATA E12): the design model's, the "
+        "true airframe's, or the true airframe's without the surface forces", choices=ACCEL_SOURCES),
+    Key("anti_windup", "bool", False, "integrate (X1 - X1r) and beta only inside the boundary layer, "
+        "abs(s1_i) < eps_i"),
+)
+OUTER = keyed(OUTER_KEYS)
 
 
 @dataclass(frozen=True)
 class OuterGains:
-    """Gains of Eqs. (12) and (21); paper values by default (ERRATA E6: "K_p, K_z" are K1, K2).
+    """Gains of Eqs. (12) and (21) (:data:`OUTER_KEYS`; paper values by default, ERRATA E6: "K_p, K_z" are K1,
+    K2). ``eps`` are the boundary layers of sat(s1_i / eps_i) for the channels (x, y, z) [ft/s^2] and beta [rad]."""
 
-    ``eps`` are the boundary layers of sat(s1_i / eps_i) for the channels (x, y, z) [ft/s^2] and beta [rad]."""
-
-    k_v0: float = 3.375
-    k_v1: float = 6.75
-    k_v2: float = 4.5
-    k_b0: float = 1.5
-    K1: float = 1.5
-    K2: float = 1.5
-    eps: tuple[float, float, float, float] = (3.0, 3.0, 3.0, 0.1)
-    anti_windup: bool = False  # integrate (X1 - X1r), beta only inside the boundary layer |s1_i| < eps_i
+    k_v0: float = OUTER["k_v0"].default
+    k_v1: float = OUTER["k_v1"].default
+    k_v2: float = OUTER["k_v2"].default
+    k_b0: float = OUTER["k_b0"].default
+    K1: float = OUTER["K1"].default
+    K2: float = OUTER["K2"].default
+    eps: tuple[float, float, float, float] = tuple(OUTER[n].default for n in EPS_KEYS)  # type: ignore[assignment]
+    anti_windup: bool = OUTER["anti_windup"].default
 
     def __post_init__(self) -> None:
-        for n in ("k_v0", "k_v1", "k_v2", "k_b0", "K2"):
-            v = getattr(self, n)
-            if not math.isfinite(v) or v <= 0.0:
-                raise ParameterError(out_of_range(f"outer.{n}", v, "> 0"))
-        if not math.isfinite(self.K1) or self.K1 < 0.0:
-            raise ParameterError(out_of_range("outer.K1", self.K1, ">= 0"))
+        for n in ("k_v0", "k_v1", "k_v2", "k_b0", "K1", "K2"):
+            OUTER[n].check(getattr(self, n), f"outer.{n}")
+        if len(self.eps) != 4:
+            raise ParameterError(out_of_range("outer.eps", self.eps, "4 numbers (x, y, z ft/s^2; beta rad)"))
+        for n, e in zip(EPS_KEYS, self.eps):
+            OUTER[n].check(e, f"outer.{n}")
         # s^3 + k_v2 s^2 + k_v1 s + k_v0 is Hurwitz iff all > 0 and k_v2 k_v1 > k_v0 (Routh)
         if not self.k_v2 * self.k_v1 > self.k_v0:
             raise ParameterError(out_of_range("outer.(k_v2*k_v1)", self.k_v2 * self.k_v1,
                                               f"> k_v0 = {self.k_v0} (s^3 + k_v2 s^2 + k_v1 s + k_v0 Hurwitz)"))
-        if len(self.eps) != 4 or any((not math.isfinite(e)) or e <= 0.0 for e in self.eps):
-            raise ParameterError(out_of_range("outer.eps", self.eps, "4 numbers > 0 (x, y, z ft/s^2; beta rad)"))
 
     def max_stable_rate_gain(self) -> float:
         """Largest per-sample linear gain inside the boundary layer, (K2 + K1/min eps) (ERRATA E13)."""

@@ -16,10 +16,17 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from f18_sim.core.config import Key, keyed
 from f18_sim.core.errors import ScenarioError, out_of_range
 
 FloatArray = NDArray[np.float64]
 N_REF_STATES = 12
+
+#: The reference's scenario keys (section ``reference``), declared once.
+REFERENCE_KEYS = tuple(
+    Key(f"lambda_{n}_per_s", "number", 0.2, f"pole of the Eq. (44) filter of {n} at -lambda", "1/s", lo=0.0, hi=10.0)
+    for n in ("V", "chi", "gamma"))
+REFERENCE = keyed(REFERENCE_KEYS)
 
 
 @dataclass(frozen=True)
@@ -194,9 +201,8 @@ class ReferenceGenerator:
 
     def __init__(self, profile: CommandProfile, lambdas_per_s: tuple[float, float, float] = (0.2, 0.2, 0.2)
                  ) -> None:
-        for n, lam in zip(("lambda_V", "lambda_chi", "lambda_gamma"), lambdas_per_s):
-            if not math.isfinite(lam) or lam <= 0.0:
-                raise ScenarioError(out_of_range(f"reference.{n}_per_s", lam, "> 0 (a stable filter)"))
+        for key, lam in zip(REFERENCE_KEYS, lambdas_per_s):
+            key.check(lam, f"reference.{key.name}", ScenarioError)
         self.profile = profile
         self.lambdas = tuple(float(v) for v in lambdas_per_s)
         self.segs, self.lam = self.arrays()

@@ -36,6 +36,7 @@ from f18_refgen.core.stepper import ReferenceStepper
 from f18_sil.core.errors import DivergenceError, F18SilError, ParameterError, out_of_range
 from f18_sil.core.loop import BAD_COMMAND, BAD_STATE, COMPLETED, SINGULAR_B_S, Series, run_loop
 from f18_sil.core.schedule import Schedule
+from f18_sim.core.config import Key, keyed
 from f18_sim.core.envelope import Envelope, command_violation, state_violation
 from f18_sim.core.eom import IX, IZ, N_STATES, Plant, PlantOptions
 from f18_sim.core.params import F18Params
@@ -45,26 +46,34 @@ FloatArray = NDArray[np.float64]
 MODES = ("multirate", "continuous")
 
 
+#: The loop rates' scenario keys (section ``rates``), declared once.
+RATES_KEYS = (
+    Key("plant_hz", "number", 1000.0, "plant RK4 rate (multirate)", "Hz", lo=1000.0, hi=100000.0, lo_open=False),
+    Key("inner_hz", "number", 500.0, "inner loop rate; an integer divisor of plant_hz", "Hz", lo=0.0, hi=100000.0),
+    Key("outer_hz", "number", 50.0, "outer loop rate; an integer divisor of inner_hz", "Hz", lo=0.0, hi=100000.0),
+    Key("continuous_hz", "number", 2000.0, "RK4 rate of the continuous mode (the laws at every stage)", "Hz",
+        lo=100.0, hi=100000.0, lo_open=False),
+    Key("command_delay_steps", "integer", 0, "multirate: plant steps from a sample to the application of the "
+        "commands computed on it (both loops; trim before the first); 0 is the paper's zero-delay law; must be 0 "
+        "in continuous mode (docs/RESULTS.md: the delay margin)", "steps", lo=0, hi=1000, lo_open=False),
+)
+RATES = keyed(RATES_KEYS)
+#: The run's own keys (top level), declared once.
+RUN_KEYS = (Key("duration_s", "number", 80.0, "simulated time", "s", lo=0.0, hi=3600.0),)
+RUN = keyed(RUN_KEYS)
+
+
 @dataclass(frozen=True)
 class Rates:
-    plant_hz: float = 1000.0
-    inner_hz: float = 500.0
-    outer_hz: float = 50.0
-    continuous_hz: float = 2000.0
-    #: plant steps from a sample to the application of the commands computed on it (multirate): 0 is the ideal
-    #: zero-delay law; n >= 1 is a computational delay budget, what a real-time loop needs (README "Real time")
-    command_delay_steps: int = 0
+    plant_hz: float = RATES["plant_hz"].default
+    inner_hz: float = RATES["inner_hz"].default
+    outer_hz: float = RATES["outer_hz"].default
+    continuous_hz: float = RATES["continuous_hz"].default
+    command_delay_steps: int = RATES["command_delay_steps"].default
 
     def __post_init__(self) -> None:
-        if not isinstance(self.command_delay_steps, int) or not 0 <= self.command_delay_steps <= 1000:
-            raise ParameterError(out_of_range("rates.command_delay_steps", self.command_delay_steps,
-                                              "an integer in [0, 1000] (plant steps)"))
-        for n in ("plant_hz", "inner_hz", "outer_hz", "continuous_hz"):
-            v = getattr(self, n)
-            if not math.isfinite(v) or v <= 0.0:
-                raise ParameterError(out_of_range(f"rates.{n}", v, "> 0"))
-        if self.plant_hz < 1000.0:
-            raise ParameterError(out_of_range("rates.plant_hz", self.plant_hz, ">= 1000 Hz"))
+        for key in RATES_KEYS:
+            key.check(getattr(self, key.name), f"rates.{key.name}")
         for n in ("inner_hz", "outer_hz"):
             ratio = self.plant_hz / getattr(self, n)
             if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
@@ -90,7 +99,7 @@ class ClosedLoopConfig:
     nominal_outer: F18Params
     nominal_inner: F18Params
     profile: CommandProfile
-    duration_s: float = 80.0
+    duration_s: float = RUN["duration_s"].default
     outer: OuterGains = OuterGains()
     inner: InnerGains = InnerGains()
     rates: Rates = Rates()
@@ -101,8 +110,7 @@ class ClosedLoopConfig:
     surface_limits: SurfaceLimits = SurfaceLimits()
 
     def __post_init__(self) -> None:
-        if not math.isfinite(self.duration_s) or not 0.0 < self.duration_s <= 3600.0:
-            raise ParameterError(out_of_range("duration_s", self.duration_s, "(0, 3600] s"))
+        RUN["duration_s"].check(self.duration_s, "duration_s")
         if self.accel_source not in ACCEL_SOURCES:
             raise ParameterError(out_of_range("outer.accel_source", self.accel_source, f"one of {ACCEL_SOURCES}"))
         if self.inner.tau_s < 2.0 / self.rates.inner_hz:  # Eq. (43) cannot be resolved below two inner periods

@@ -16,12 +16,13 @@ from typing import Any
 
 import yaml
 
-from f18_inner_ctrl.core.inner import OMEGA_V_DOT_SOURCES, InnerGains, SurfaceLimits
-from f18_outer_ctrl.core.smc import OuterGains
-from f18_refgen.core.reference import CommandProfile, CommandSegment
-from f18_sil.core.closed_loop import ACCEL_SOURCES, MODES, ClosedLoopConfig, Rates
+from f18_inner_ctrl.core.inner import ACTUATOR_KEYS, INNER_KEYS, InnerGains, SurfaceLimits
+from f18_outer_ctrl.core.smc import OUTER_KEYS, OuterGains
+from f18_refgen.core.reference import REFERENCE_KEYS, CommandProfile, CommandSegment
+from f18_sil.core.closed_loop import MODES, RATES_KEYS, RUN_KEYS, ClosedLoopConfig, Rates
 from f18_sil.core.errors import F18SilError, ScenarioError, out_of_range
 from f18_sil.core.safe_io import read_text_capped
+from f18_sim.core.config import Key, keyed
 from f18_sim.core.derivation import derive_params
 from f18_sim.core.eom import PlantOptions
 from f18_sim.core.params import AERO_COEFFICIENTS, M_ALPHA_CHOICES, F18Params, load_params
@@ -32,105 +33,6 @@ PRESETS = ("paper-fc1-turn", "paper-fc1-helix", "paper-fc2-turn", "paper-fc2-hel
 #: aerodynamic derivatives"); the trim coefficients C_L0, C_D0 are fixed by the known trim (lift = weight).
 DEFAULT_UNCERTAIN = ["C_Lalpha", "C_LV", "C_Dalpha", "C_DV", "C_Qbeta", "C_QV"]
 
-# schema: key -> (type, range check or allowed values, default). Types: float, int, bool, str, list, dict.
-_NUM = (float, int)
-
-
-def _rng(lo: float | None = None, hi: float | None = None, lo_open: bool = True, hi_open: bool = False):
-    def check(v: float) -> bool:
-        ok = True
-        if lo is not None:
-            ok &= v > lo if lo_open else v >= lo
-        if hi is not None:
-            ok &= v < hi if hi_open else v <= hi
-        return ok
-
-    lb = "(" if lo_open else "["
-    rb = ")" if hi_open else "]"
-    desc = f"{lb}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{rb}"
-    return check, desc
-
-
-SCHEMA: dict[str, Any] = {
-    "name": (str, None, "custom"),
-    "description": (str, None, ""),
-    "duration_s": (_NUM, _rng(0.0, 3600.0), 80.0),
-    "mode": (str, MODES, "multirate"),
-    "flight_condition": {
-        "preset": (str, None, "FC1"),
-        "altitude_ft": (_NUM, _rng(0.0, 65617.0, lo_open=False), None),
-        "mach": (_NUM, _rng(0.1, 0.95, lo_open=False), None),
-    },
-    "params": {
-        "file": (str, None, None),
-        "m_alpha": (str, M_ALPHA_CHOICES, "model"),
-        "surface_forces": (bool, None, True),
-        "extra_surface_forces": (bool, None, False),
-    },
-    "maneuver": {
-        "type": (str, ("turn", "helix", "piecewise"), "turn"),
-        "t_start_s": (_NUM, _rng(0.0, 3600.0, lo_open=False), 10.0),
-        "dV_ft_s": (_NUM, _rng(-300.0, 300.0), 50.0),
-        "chi_deg": (_NUM, _rng(-720.0, 720.0), 180.0),
-        "gamma_deg": (_NUM, _rng(-80.0, 80.0, hi_open=True), 20.0),
-        "chi_rate_deg_s": (_NUM, _rng(-30.0, 30.0), 6.0),
-        "segments": (list, None, None),
-    },
-    "reference": {
-        "lambda_V_per_s": (_NUM, _rng(0.0, 10.0), 0.2),
-        "lambda_chi_per_s": (_NUM, _rng(0.0, 10.0), 0.2),
-        "lambda_gamma_per_s": (_NUM, _rng(0.0, 10.0), 0.2),
-    },
-    "rates": {
-        "plant_hz": (_NUM, _rng(1000.0, 100000.0, lo_open=False), 1000.0),
-        "inner_hz": (_NUM, _rng(0.0, 100000.0), 500.0),
-        "outer_hz": (_NUM, _rng(0.0, 100000.0), 50.0),
-        "continuous_hz": (_NUM, _rng(100.0, 100000.0, lo_open=False), 2000.0),
-        "command_delay_steps": (int, _rng(0, 1000, lo_open=False), 0),
-    },
-    "outer": {
-        "k_v0": (_NUM, _rng(0.0), 3.375), "k_v1": (_NUM, _rng(0.0), 6.75), "k_v2": (_NUM, _rng(0.0), 4.5),
-        "k_b0": (_NUM, _rng(0.0), 1.5), "K1": (_NUM, _rng(0.0, lo_open=False), 1.5), "K2": (_NUM, _rng(0.0), 1.5),
-        "eps_x": (_NUM, _rng(0.0), 3.0), "eps_y": (_NUM, _rng(0.0), 3.0), "eps_z": (_NUM, _rng(0.0), 3.0),
-        "eps_beta": (_NUM, _rng(0.0), 0.1),
-        "accel_source": (str, ACCEL_SOURCES, "measured_no_surface"),
-        "anti_windup": (bool, None, False),
-    },
-    "inner": {
-        "l1": (_NUM, _rng(0.0), 1.0), "l2": (_NUM, _rng(0.0), 1.2), "l3": (_NUM, _rng(0.0), 1.3),
-        "mu1": (_NUM, _rng(0.0, 1.0, hi_open=True), 6 / 7), "mu2": (_NUM, _rng(0.0, 1.0, hi_open=True), 6 / 7),
-        "mu3": (_NUM, _rng(0.0, 1.0, hi_open=True), 6 / 7),
-        "L_p": (_NUM, _rng(0.0), 0.2), "eps": (_NUM, _rng(0.0), 0.001), "tau_s": (_NUM, _rng(0.0), 0.005),
-        "f_omega_nominal": (bool, None, False),
-        "omega_v_dot_source": (str, OMEGA_V_DOT_SOURCES, "foh"),
-    },
-    "actuators": {
-        "limits": (bool, None, True),
-        "anti_windup": (bool, None, True),
-        "lag_s": (_NUM, _rng(0.0, 1.0, lo_open=False), 0.0),
-        "aileron_min_deg": (_NUM, _rng(-90.0, 90.0, lo_open=False), -25.0),
-        "aileron_max_deg": (_NUM, _rng(-90.0, 90.0, lo_open=False), 42.0),
-        "aileron_rate_deg_s": (_NUM, _rng(0.0, 10000.0), 100.0),
-        "rudder_min_deg": (_NUM, _rng(-90.0, 90.0, lo_open=False), -30.0),
-        "rudder_max_deg": (_NUM, _rng(-90.0, 90.0, lo_open=False), 30.0),
-        "rudder_rate_deg_s": (_NUM, _rng(0.0, 10000.0), 82.0),
-        "stabilator_min_deg": (_NUM, _rng(-90.0, 90.0, lo_open=False), -24.0),
-        "stabilator_max_deg": (_NUM, _rng(-90.0, 90.0, lo_open=False), 10.5),
-        "stabilator_rate_deg_s": (_NUM, _rng(0.0, 10000.0), 40.0),
-    },
-    "uncertainty": {
-        "factor": (_NUM, _rng(0.0, 10.0), 0.3),
-        "coefficients": (list, None, DEFAULT_UNCERTAIN),
-        "inner_factor": (_NUM, _rng(0.0, 10.0), 1.0),
-        "inner_coefficients": (list, None, ["l_delta_a", "l_delta_r", "m_delta_e", "n_delta_a", "n_delta_r"]),
-    },
-}
-
-_SEGMENT_KEYS = {"t_start_s", "V_ft_s", "dV_ft_s", "chi_deg", "chi_rate_deg_s", "gamma_deg"}
-#: ranges of a piecewise segment's keys (the same as the turn/helix keys of the maneuver section)
-_SEGMENT_RANGES = {"t_start_s": _rng(0.0, 3600.0, lo_open=False), "V_ft_s": _rng(0.0, 3000.0),
-                   "dV_ft_s": _rng(-300.0, 300.0), "chi_deg": _rng(-720.0, 720.0),
-                   "chi_rate_deg_s": _rng(-30.0, 30.0), "gamma_deg": _rng(-80.0, 80.0, lo_open=True, hi_open=True)}
 #: a scenario name is used in file and run names: letters, digits, '.', '_', '-'; no path separator
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
 NAME_ALLOWED = "1-64 characters from [A-Za-z0-9._-], starting with a letter or digit"
@@ -138,11 +40,70 @@ MAX_SCENARIO_BYTES = 1 << 20
 MAX_LIST_ITEMS = 10_000
 MAX_TEXT_CHARS = 10_000
 
+#: The scenario's own keys (the top level and the sections that only the scenario reads), declared once.
+SCENARIO_KEYS = (
+    Key("name", "text", "custom", f"run name, {NAME_ALLOWED} (used in file and run names; picks the paper's "
+        "numbers for the table)"),
+    Key("description", "text", "", "free text"),
+    Key("mode", "choice", "multirate", "multirate (the discrete law the graph runs) or continuous (the paper's "
+        "setting, README)", choices=MODES),
+)
+FLIGHT_CONDITION_KEYS = (
+    Key("preset", "text", "FC1", "a condition of the parameter table (FC1: 30,000 ft M 0.7; FC2: 25,000 ft M 0.8)"),
+    Key("altitude_ft", "number", None, "with mach: derive the parameters at this trim (f18_sim.core.derivation)",
+        "ft", lo=0.0, hi=65617.0, lo_open=False),
+    Key("mach", "number", None, "with altitude_ft: the trim Mach number", "", lo=0.1, hi=0.95, lo_open=False),
+)
+PARAMS_KEYS = (
+    Key("file", "text", None, "another parameter table (shared layout, or flat: condition -> F18Params fields); "
+        "default: the bundled f18_params.json"),
+    Key("m_alpha", "choice", "model", "reading of the public model's Cma (shared/params/README.md)",
+        choices=M_ALPHA_CHOICES),
+    Key("surface_forces", "bool", True, "C_Ldelta_e, C_Qdelta_r in the simulated plant (the design neglects them)"),
+    Key("extra_surface_forces", "bool", False, "C_Ddelta_e, C_Qdelta_a (public model, not in the paper's Eq. 3)"),
+)
+MANEUVER_KEYS = (
+    Key("type", "choice", "turn", "turn, helix, or piecewise (maneuver.segments)",
+        choices=("turn", "helix", "piecewise")),
+    Key("t_start_s", "number", 10.0, "the commands are (V0, 0, 0) before this", "s", lo=0.0, hi=3600.0,
+        lo_open=False),
+    Key("dV_ft_s", "number", 50.0, "V* = V0 + dV after t_start (turn, helix)", "ft/s", lo=-300.0, hi=300.0),
+    Key("chi_deg", "number", 180.0, "chi* after t_start (turn)", "deg", lo=-720.0, hi=720.0),
+    Key("gamma_deg", "number", 20.0, "gamma* after t_start", "deg", lo=-80.0, hi=80.0, hi_open=True),
+    Key("chi_rate_deg_s", "number", 6.0, "chi* = rate (t - t_start) (helix)", "deg/s", lo=-30.0, hi=30.0),
+    Key("segments", "segments", None, "piecewise: {t_start_s, V_ft_s or dV_ft_s, chi_deg, chi_rate_deg_s, "
+        "gamma_deg} each; the first at 0"),
+)
+UNCERTAINTY_KEYS = (
+    Key("factor", "number", 0.3, "design model = factor x the listed coefficients (ERRATA E10)", "", lo=0.0,
+        hi=10.0),
+    Key("coefficients", "names", DEFAULT_UNCERTAIN, "the design model's wrong coefficients (F18Params field "
+        "names)"),
+    Key("inner_factor", "number", 1.0, "the inner loop's nominal B_omega* = inner_factor x the listed", "", lo=0.0,
+        hi=10.0),
+    Key("inner_coefficients", "names", ["l_delta_a", "l_delta_r", "m_delta_e", "n_delta_a", "n_delta_r"],
+        "the inner loop's nominal control derivatives that are scaled"),
+)
 
-def _number(where: str, v: Any, check: Any = None) -> float:
-    """A finite number (int or float, not bool) within ``check``, as a float; else a ScenarioError naming it."""
-    allowed = "a finite number" + (f" in {check[1]}" if check else "")
-    if isinstance(v, bool) or not isinstance(v, _NUM):
+#: section -> its keys, in the order docs/SCENARIOS.md lists them (None: the top level)
+SECTIONS: tuple[tuple[str | None, tuple[Key, ...]], ...] = (
+    (None, SCENARIO_KEYS[:2] + RUN_KEYS + SCENARIO_KEYS[2:]), ("flight_condition", FLIGHT_CONDITION_KEYS),
+    ("params", PARAMS_KEYS), ("maneuver", MANEUVER_KEYS), ("reference", REFERENCE_KEYS), ("rates", RATES_KEYS),
+    ("outer", OUTER_KEYS), ("inner", INNER_KEYS), ("actuators", ACTUATOR_KEYS), ("uncertainty", UNCERTAINTY_KEYS))
+SCHEMA: dict[str, Any] = {}
+for _section, _keys in SECTIONS:
+    (SCHEMA if _section is None else SCHEMA.setdefault(_section, {})).update(keyed(_keys))
+
+#: the keys of a piecewise segment (the same ranges as the turn/helix keys of the maneuver section)
+SEGMENT_KEYS = keyed(tuple(k for k in MANEUVER_KEYS if k.name in ("t_start_s", "dV_ft_s", "chi_deg",
+                                                                "chi_rate_deg_s", "gamma_deg"))
+                     + (Key("V_ft_s", "number", None, "V* of the segment", "ft/s", lo=0.0, hi=3000.0),))
+
+
+def _number(where: str, v: Any, key: Key | None = None) -> float:
+    """A finite number (int or float, not bool) within ``key``'s range, as a float; else a ScenarioError."""
+    allowed = "a finite number" + (f" in {key.range_text()}" if key and key.has_range else "")
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise ScenarioError(out_of_range(where, v, allowed))
     try:
         f = float(v)
@@ -150,16 +111,13 @@ def _number(where: str, v: Any, check: Any = None) -> float:
         raise ScenarioError(out_of_range(where, f"an integer of {len(str(abs(v)))} digits", allowed)) from None
     if not math.isfinite(f):
         raise ScenarioError(out_of_range(where, v, allowed))
-    if check and not check[0](f):
-        raise ScenarioError(out_of_range(where, v, check[1]))
+    if key and not key.in_range(f):
+        raise ScenarioError(out_of_range(where, v, key.range_text()))
     return f
 
 
 def _defaults(schema: dict[str, Any]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in schema.items():
-        out[k] = _defaults(v) if isinstance(v, dict) else copy.deepcopy(v[2])
-    return out
+    return {k: _defaults(v) if isinstance(v, dict) else copy.deepcopy(v.default) for k, v in schema.items()}
 
 
 def _validate(doc: Any, schema: dict[str, Any], path: str) -> None:
@@ -169,31 +127,34 @@ def _validate(doc: Any, schema: dict[str, Any], path: str) -> None:
         where = f"{path}.{k}" if path else str(k)
         if k not in schema:
             raise ScenarioError(f"unknown scenario key {where!r}; allowed here: {sorted(schema)}")
-        spec = schema[k]
-        if isinstance(spec, dict):
-            _validate(v, spec, where)
+        key = schema[k]
+        if isinstance(key, dict):
+            _validate(v, key, where)
             continue
-        typ, check, default = spec
         if v is None:
-            if default is None:  # an optional key: null means "not set"
+            if key.default is None:  # an optional key: null means "not set"
                 continue
-            raise ScenarioError(out_of_range(where, None, f"a value ({_kind(typ, check)}); null only for the "
+            raise ScenarioError(out_of_range(where, None, f"a value ({key.allowed()}); null only for the "
                                                           "optional keys"))
-        if typ is _NUM:
-            _number(where, v, check)
-        elif typ is int:
-            if isinstance(v, bool) or not isinstance(v, int) or (check and not check[0](v)):
-                raise ScenarioError(out_of_range(where, _short(v), "an integer" + (f" in {check[1]}" if check else "")))
-        elif not isinstance(v, typ):
-            raise ScenarioError(out_of_range(where, _short(v), f"a {typ.__name__}"))
-        elif isinstance(check, tuple) and v not in check:
-            raise ScenarioError(out_of_range(where, _short(v), f"one of {list(check)}"))
-        elif typ is str and len(v) > MAX_TEXT_CHARS:
+        if key.kind == "number":
+            _number(where, v, key)
+        elif key.kind == "integer":
+            if isinstance(v, bool) or not isinstance(v, int) or not key.in_range(v):
+                raise ScenarioError(out_of_range(where, _short(v), key.allowed()))
+        elif key.kind == "bool" and not isinstance(v, bool):
+            raise ScenarioError(out_of_range(where, _short(v), "a bool"))
+        elif key.kind in ("text", "choice") and not isinstance(v, str):
+            raise ScenarioError(out_of_range(where, _short(v), "a str"))
+        elif key.kind == "choice" and v not in key.choices:
+            raise ScenarioError(out_of_range(where, _short(v), key.allowed()))
+        elif key.kind == "text" and len(v) > MAX_TEXT_CHARS:
             raise ScenarioError(out_of_range(where, _short(v), f"at most {MAX_TEXT_CHARS} characters"))
-        elif typ is list:
+        elif key.kind in ("names", "segments"):
+            if not isinstance(v, list):
+                raise ScenarioError(out_of_range(where, _short(v), "a list"))
             if len(v) > MAX_LIST_ITEMS:
                 raise ScenarioError(out_of_range(where, f"a list of {len(v)} items", f"at most {MAX_LIST_ITEMS}"))
-            if k != "segments" and not all(isinstance(item, str) for item in v):
+            if key.kind == "names" and not all(isinstance(item, str) for item in v):
                 raise ScenarioError(out_of_range(where, _short(v), "a list of names (strings)"))
         if where == "name" and not NAME_PATTERN.fullmatch(v):
             raise ScenarioError(out_of_range(where, _short(v), NAME_ALLOWED))
@@ -203,16 +164,6 @@ def _short(v: Any, n: int = 80) -> Any:
     """A value as a message shows it: long ones cut."""
     r = repr(v)
     return v if len(r) <= n else f"{r[:n]}... ({len(r)} characters)"
-
-
-def _kind(typ: Any, check: Any) -> str:
-    if typ is _NUM:
-        return "a finite number" + (f" in {check[1]}" if check else "")
-    if typ is int:
-        return "an integer" + (f" in {check[1]}" if check else "")
-    if isinstance(check, tuple):
-        return f"one of {list(check)}"
-    return f"a {typ.__name__}"
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
@@ -279,7 +230,7 @@ def apply_overrides(doc: dict[str, Any], overrides: list[str]) -> dict[str, Any]
         if not isinstance(node, dict):
             raise ScenarioError(f"--set {key!r}: {'.'.join(parts[:-1])!r} is not a mapping in this scenario")
         if not raw.strip():
-            raise ScenarioError(f"--set {key!r}: the value is empty; allowed: {_kind(node_schema[0], node_schema[1])}")
+            raise ScenarioError(f"--set {key!r}: the value is empty; allowed: {node_schema.allowed()}")
         node[parts[-1]] = parse_yaml(raw, f"--set {key!r}: value {_short(raw)!r}")
     _validate(out, SCHEMA, "")
     return out
@@ -321,11 +272,11 @@ def _profile(r: dict[str, Any], V0: float) -> CommandProfile:
             raise ScenarioError("maneuver.segments: a piecewise maneuver needs at least one segment")
         out = []
         for i, s in enumerate(segs):
-            if not isinstance(s, dict) or set(s) - _SEGMENT_KEYS:
-                raise ScenarioError(f"maneuver.segments[{i}]: a mapping with keys from {sorted(_SEGMENT_KEYS)}")
+            if not isinstance(s, dict) or set(s) - set(SEGMENT_KEYS):
+                raise ScenarioError(f"maneuver.segments[{i}]: a mapping with keys from {sorted(SEGMENT_KEYS)}")
             if ("V_ft_s" in s) == ("dV_ft_s" in s):
                 raise ScenarioError(f"maneuver.segments[{i}]: give exactly one of V_ft_s, dV_ft_s")
-            v = {k: _number(f"maneuver.segments[{i}].{k}", s[k], _SEGMENT_RANGES[k]) for k in s}
+            v = {k: _number(f"maneuver.segments[{i}].{k}", s[k], SEGMENT_KEYS[k]) for k in s}
             V = v["V_ft_s"] if "V_ft_s" in v else V0 + v["dV_ft_s"]
             if not V > 0.0:
                 raise ScenarioError(out_of_range(f"maneuver.segments[{i}].dV_ft_s", s["dV_ft_s"],

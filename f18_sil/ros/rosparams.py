@@ -19,6 +19,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 
 from f18_sil.core import scenario as sc
+from f18_sim.core.config import Key
 
 #: Which scenario sections each node declares (the rest of a document takes the schema defaults there).
 NODE_SECTIONS = {
@@ -29,16 +30,7 @@ NODE_SECTIONS = {
     "recorder": ("name", "duration_s", "rates"),
 }
 
-_MEANING = {
-    "duration_s": "simulated time [s]", "flight_condition": "trim (preset or altitude_ft/mach)",
-    "params": "parameter set options", "actuators": "surface position/rate limits of the inner loop's command",
-    "rates": "loop rates [Hz]", "outer": "outer SMC, Eqs. (12), (21)",
-    "inner": "inner finite-time/STW, Eqs. (31)-(43)", "uncertainty": "design-model error (ERRATA E10)",
-    "maneuver": "command profile", "reference": "Eq. (44) filters", "name": "scenario name",
-}
-
-
-def _leaves(schema: dict[str, Any], prefix: str = "") -> list[tuple[str, tuple]]:
+def _leaves(schema: dict[str, Any], prefix: str = "") -> list[tuple[str, Key]]:
     out = []
     for k, v in schema.items():
         name = f"{prefix}{k}"
@@ -56,15 +48,14 @@ def _wanted(name: str, sections: tuple[str, ...]) -> bool:
     return any(name == s or name.startswith(s + ".") for s in sections)
 
 
-def _to_ros(name: str, spec: tuple, value: Any) -> tuple[str, Any]:
-    typ = spec[0]
+def _to_ros(name: str, key: Key, value: Any) -> tuple[str, Any]:
     if name == "maneuver.segments":
         return "maneuver.segments_yaml", "" if value is None else yaml.safe_dump(value)
     if value is None:
-        return name, float("nan") if typ is sc._NUM else ""
-    if typ is sc._NUM:
+        return name, float("nan") if key.kind == "number" else ""
+    if key.kind == "number":
         return name, float(value)
-    if typ is list:
+    if key.kind == "names":
         return name, [str(v) for v in value]
     return name, value
 
@@ -72,38 +63,36 @@ def _to_ros(name: str, spec: tuple, value: Any) -> tuple[str, Any]:
 def flatten(resolved: dict[str, Any], sections: tuple[str, ...]) -> dict[str, Any]:
     """ROS parameter name -> value for one node, from a resolved scenario."""
     out = {}
-    for name, spec in LEAVES.items():
+    for name, key in LEAVES.items():
         if not _wanted(name, sections):
             continue
         node: Any = resolved
         for part in name.split("."):
             node = node[part]
-        rname, v = _to_ros(name, spec, node)
+        rname, v = _to_ros(name, key, node)
         out[rname] = v
     return out
 
 
-def descriptor(name: str, spec: tuple) -> ParameterDescriptor:
-    typ, check, default = spec
-    head = name.split(".")[0]
+def descriptor(name: str, key: Key) -> ParameterDescriptor:
+    """The read-only descriptor of scenario key ``name``: its meaning and unit, its range (inclusive bounds in the
+    descriptor; open ends are enforced exactly by the core's validation of the rebuilt scenario)."""
+    unit = f" [{key.unit}]" if key.unit else ""
     # read-only: a node reads its parameters once, at start-up, so `ros2 param set` is refused rather than
     # accepted and ignored
-    d = ParameterDescriptor(description=f"{_MEANING.get(head, head)}: scenario key '{name}' (docs/SCENARIOS.md)",
+    d = ParameterDescriptor(description=f"{key.doc}{unit} (scenario key '{name}', docs/SCENARIOS.md)",
                             read_only=True)
-    if typ is int and isinstance(check, tuple) and callable(check[0]):
-        d.additional_constraints = f"an integer in {check[1]}"
-    elif typ is sc._NUM and isinstance(check, tuple) and callable(check[0]):
-        d.additional_constraints = f"range {check[1]}; nan = not set" if default is None else f"range {check[1]}"
-        lo_hi = check[1][1:-1].split(", ")
-        try:
-            lo, hi = float(lo_hi[0]), float(lo_hi[1])
-        except ValueError:
-            lo = hi = math.inf
-        if default is not None and math.isfinite(lo) and math.isfinite(hi):
-            # inclusive bounds; open ends are enforced exactly by the core's validation of the rebuilt scenario
-            d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
-    elif isinstance(check, tuple):
-        d.additional_constraints = f"one of {list(check)}"
+    if key.kind == "integer":
+        d.additional_constraints = key.allowed()
+        if key.lo is not None and key.hi is not None:
+            d.integer_range = [IntegerRange(from_value=int(key.lo), to_value=int(key.hi), step=1)]
+    elif key.kind == "number" and key.has_range:
+        d.additional_constraints = (f"range {key.range_text()}; nan = not set" if key.default is None
+                                    else f"range {key.range_text()}")
+        if key.default is not None and key.lo is not None and key.hi is not None:
+            d.floating_point_range = [FloatingPointRange(from_value=float(key.lo), to_value=float(key.hi), step=0.0)]
+    elif key.kind == "choice":
+        d.additional_constraints = key.allowed()
     return d
 
 
@@ -156,17 +145,17 @@ def declare_node_params(node: Node, role: str) -> dict[str, Any]:
 
 
 def declare(node: Node, role: str) -> None:
-    for name, spec in LEAVES.items():
+    for name, key in LEAVES.items():
         if not _wanted(name, NODE_SECTIONS[role]):
             continue
-        rname, default = _to_ros(name, spec, spec[2])
-        node.declare_parameter(rname, default, descriptor(name, spec))
+        rname, default = _to_ros(name, key, key.default)
+        node.declare_parameter(rname, default, descriptor(name, key))
 
 
 def document(node: Node, role: str) -> dict[str, Any]:
     """The scenario document a node's parameters describe (unset keys omitted: the schema defaults apply)."""
     doc: dict[str, Any] = {}
-    for name, spec in LEAVES.items():
+    for name, key in LEAVES.items():
         if not _wanted(name, NODE_SECTIONS[role]):
             continue
         rname = "maneuver.segments_yaml" if name == "maneuver.segments" else name
@@ -175,9 +164,9 @@ def document(node: Node, role: str) -> dict[str, Any]:
             v = yaml.safe_load(v) if v else None
         elif isinstance(v, float) and math.isnan(v):
             v = None
-        elif v == "" and spec[2] is None:
+        elif v == "" and key.default is None:
             v = None
-        elif spec[0] is list:
+        elif key.kind == "names":
             v = list(v)
         if v is None:
             continue

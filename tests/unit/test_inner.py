@@ -68,7 +68,8 @@ def test_sat_and_signed_power_edges():
 def test_derivative_filter_ramp(fc1):
     """Eq. (43) on a ramp of slope c sampled every inner period settles to c (the exact ZOH discretisation,
     tau = 5 ms, 2 ms steps)."""
-    K = inner_constants(fc1, InnerGains(tau_s=0.005), 0.002, 0.002, SurfaceLimits(enabled=False))
+    K = inner_constants(fc1, InnerGains(tau_s=0.005, omega_v_dot_source="filter"), 0.002, 0.002,
+                        SurfaceLimits(enabled=False))
     S = inner_state()
     w_cmd, w_dot = np.empty(3), np.empty(3)
     c = 0.3

@@ -86,3 +86,37 @@ def test_cli_writes_the_contract(tmp_path, capsys):
     assert (out / "timeseries.npz").exists() and (out / "scenario.resolved.yaml").exists()
     assert len(list(out.glob("*.png"))) == 2
     assert "paper" in capsys.readouterr().out  # the table beside the paper's numbers
+
+
+def test_scenarios_doc_is_what_the_declaration_renders():
+    """docs/SCENARIOS.md is generated from the one declaration of the keys (scripts/scenarios_doc.py)."""
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    spec = importlib.util.spec_from_file_location("scenarios_doc", root / "scripts" / "scenarios_doc.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)  # type: ignore[union-attr]
+    assert (root / "docs" / "SCENARIOS.md").read_text() == mod.render(), \
+        "docs/SCENARIOS.md is stale: python scripts/scenarios_doc.py --write docs/SCENARIOS.md --overwrite"
+
+
+def test_the_dataclass_defaults_are_the_declared_defaults():
+    """A scenario of only defaults builds the dataclasses' own defaults: one default per key, no second copy."""
+    from f18_inner_ctrl.core.inner import InnerGains, SurfaceLimits
+    from f18_outer_ctrl.core.smc import OuterGains
+    from f18_sil.core.closed_loop import ClosedLoopConfig, Rates
+
+    cfg = sc.build({}).config
+    assert cfg.outer == OuterGains() and cfg.inner == InnerGains() and cfg.surface_limits == SurfaceLimits()
+    assert cfg.rates == Rates() and cfg.duration_s == ClosedLoopConfig.__dataclass_fields__["duration_s"].default
+    assert cfg.ref_lambdas_per_s == tuple(k.default for k in sc.REFERENCE_KEYS)
+
+
+@pytest.mark.parametrize("preset", sc.PRESETS)
+def test_presets_say_only_what_differs_from_the_defaults(preset):
+    defaults = sc._defaults(sc.SCHEMA)
+    for k, v in sc.read_scenario(preset).items():
+        for kk, vv in (v.items() if isinstance(v, dict) else [(None, v)]):
+            default = defaults[k] if kk is None else defaults[k][kk]
+            assert vv != default, f"{preset}: {k}{'' if kk is None else '.' + kk} repeats its default {vv!r}"
