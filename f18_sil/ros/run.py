@@ -315,7 +315,7 @@ def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "
         rec = nodes.get("recorder")
         spin_until(executor, lambda: (plant.end_state is not None and (rec is None or rec.complete()))
                    or (rec is not None and rec.failed is not None) or bool(STOP), plant=plant)
-        if STOP and plant.end_state is None:  # SIGINT/SIGTERM (f18_sil.ros.composed): ABORTED, on the record
+        if STOP and plant.end_state is None:  # SIGINT/SIGTERM (f18_sil.ros.run composed): ABORTED, on the record
             plant.finish_stopped()
             t_end = time.monotonic() + RECORDER_DRAIN_MAX_S
             while rec is not None and not rec.complete() and time.monotonic() < t_end:
@@ -327,3 +327,52 @@ def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "
         close_graph(nodes, executor)
         if own_context:
             rclpy.try_shutdown(context=context)
+
+
+def composed_main(argv: list[str]) -> int:
+    """``python -m f18_sil.ros.run composed MANIFEST PARAMS [REAL_TIME_FACTOR]``: every node in one process (what
+    ``f18-sil launch --composed`` starts). SIGINT/SIGTERM end the run ABORTED, on the record."""
+    from f18_sil.core.safe_io import read_text_capped
+
+    STOP.install()
+    try:
+        manifest = yaml.safe_load(read_text_capped(argv[0], "manifest", 1 << 24, ScenarioError))
+        rt = float(argv[2]) if len(argv) > 2 else 0.0
+        state, reason, _ = run_composed(manifest, Path(argv[1]), real_time_factor=rt)
+    except ScenarioError as exc:
+        print(f"f18-sil composed: parameter refused: {exc}", file=sys.stderr)
+        return EXIT_REJECTED
+    except KeyboardInterrupt:
+        return EXIT_ABORTED
+    print(f"{state}: {reason}")
+    _report_rss("composed")
+    return EXIT_OK if state == "COMPLETED" else EXIT_ABORTED
+
+
+def group_cli(argv: list[str]) -> int:
+    """``python -m f18_sil.ros.run group ROLES --ros-args ...``: the controller nodes ROLES (comma-separated) in one
+    process (what ``f18-sil launch --group ROLES`` starts)."""
+    from f18_sil.ros.launch import parse_group
+
+    try:
+        roles = parse_group(argv[0] if argv else "")
+        if not roles:
+            raise ScenarioError("no roles given; usage: python -m f18_sil.ros.run group ROLE,ROLE[,ROLE] --ros-args")
+    except ScenarioError as exc:
+        print(f"f18-group: {exc}", file=sys.stderr)
+        return EXIT_REJECTED
+    return group_main(list(roles), ["f18-group"] + argv[1:])
+
+
+#: ``python -m f18_sil.ros.run WHAT ...``: the processes the launcher starts besides the console scripts
+PROCESSES = {"composed": composed_main, "group": group_cli}
+
+
+if __name__ == "__main__":
+    from f18_sil.ros import run as _this  # the module itself, not a second copy of it under the name __main__
+
+    if len(sys.argv) < 2 or sys.argv[1] not in _this.PROCESSES:
+        print(f"usage: python -m f18_sil.ros.run {{{','.join(_this.PROCESSES)}}} ...", file=sys.stderr)
+        sys.exit(EXIT_REJECTED)
+    sys.exit(_this.PROCESSES[sys.argv[1]](sys.argv[2:]))
+
