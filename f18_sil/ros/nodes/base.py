@@ -1,0 +1,112 @@
+"""The part every node of the graph shares: its parameters declared from the scenario keys, the scenario
+rebuilt and validated by the core, its core stepper, the readiness handshake."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock as RclClock, ClockType
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+from rclpy.qos import QoSCompatibility, qos_check_compatible
+
+from f18_sil.core import scenario as sc
+from f18_sil.core.closed_loop import ENGINES, STEPPERS, role_stepper, schedule_of
+from f18_sil.ros import interfaces as itf
+from f18_sil.ros import rosparams
+
+
+class F18Node(Node):
+    """Common part: parameters declared from the scenario schema, the scenario rebuilt and validated by the core."""
+
+    role = ""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(f"f18_{self.role}", **kwargs)
+        try:
+            rosparams.declare(self, self.role)
+        except ParameterException as exc:  # a -p override outside the descriptor's range or of the wrong type
+            raise sc.ScenarioError(f"ROS parameter refused: {exc}") from exc
+        self.scenario = sc.build(rosparams.document(self, self.role))  # ScenarioError: refused at start-up
+        cfg = self.scenario.config
+        self.cfg = cfg
+        self.dt_ns = round(1e9 / cfg.rates.plant_hz)
+        if abs(self.dt_ns * cfg.rates.plant_hz - 1e9) > 1e-6:
+            raise sc.ScenarioError(f"rates.plant_hz = {cfg.rates.plant_hz}: the plant period must be an integer "
+                                   "number of nanoseconds")
+        self.sched = schedule_of(cfg)
+        self.dt_s, self.n_inner, self.n_outer, self.n_steps = (self.sched.dt_s, self.sched.n_inner,
+                                                               self.sched.n_outer, self.sched.n_steps)
+        self.steady = RclClock(clock_type=ClockType.STEADY_TIME)
+        self.declare_parameter("engine", "fast", ParameterDescriptor(
+            description=f"the arithmetic: one of {list(ENGINES)}", read_only=True))
+        self.engine = str(self.get_parameter("engine").value)
+        if self.engine not in ENGINES:
+            raise sc.ScenarioError(f"engine = {self.engine!r} is out of range; allowed: one of {list(ENGINES)}")
+        if self.role in STEPPERS:  # the core stepper this node wraps, its compiled code loaded now
+            self.stepper: Any = role_stepper(cfg, self.role, self.engine, warm=True)
+        self.state_block_rows = self.sched.state_block_rows()
+        self.reference_block_rows = self.sched.reference_block_rows()
+        self._inputs: list[Any] = []
+        self._outputs: list[Any] = []  # the lockstep writers (rclpy publishers)
+        self.real_time = False  # the plant's run mode, from its RUNNING status: only then are stale samples skipped
+        if self.role != "plant":
+            self._ready_pub = self._pub("ready")
+            self._ready_timer = self.create_timer(0.05, self._announce, clock=self.steady)
+            self.create_subscription(itf.TOPICS["run_status"][0], "run_status", self._on_run_status, itf.STATUS_QOS)
+
+    def _pub(self, topic: str):  # type: ignore[no-untyped-def]
+        typ, qos, _, _, _ = itf.TOPICS[topic]
+        pub = self.create_publisher(typ, topic, qos)
+        if qos is not itf.LOCKSTEP_QOS:
+            return pub
+        self._outputs.append(pub)
+        return itf.BlockingPublisher(pub)
+
+    def _writers_matched(self) -> bool:
+        """Every lockstep writer has matched every QoS-compatible reader the ROS graph knows on its topic. Discovery
+        matches the two sides separately: a reader that sees the writer (and says ``ready``) may not be seen by the
+        writer yet, and a VOLATILE writer would send its first samples past it (seen with two launches starting at
+        once). An incompatible reader (a tool asking for TRANSIENT_LOCAL, say) never matches and is not waited for."""
+        for p in self._outputs:
+            readers = [i for i in self.get_subscriptions_info_by_topic(p.topic_name)
+                       if qos_check_compatible(p.qos_profile, i.qos_profile)[0] != QoSCompatibility.ERROR]
+            if p.get_subscription_count() < len(readers):
+                return False
+        return True
+
+    def _sub(self, topic: str, cb, raw: bool = False):  # type: ignore[no-untyped-def]
+        typ, qos, _, _, _ = itf.TOPICS[topic]
+        sub = self.create_subscription(typ, topic, cb, qos, raw=raw)
+        self._inputs.append(sub)
+        return sub
+
+    def _on_run_status(self, msg) -> None:  # type: ignore[no-untyped-def]
+        try:
+            self.real_time = json.loads(msg.data).get("mode") == "real_time"
+        except (ValueError, AttributeError):
+            pass
+
+    def _announce(self) -> None:
+        """Say ``ready`` once every input has matched its publisher and every writer its readers (the plant starts on
+        everybody's ready)."""
+        if self._inputs and all(s.get_publisher_count() >= 1 for s in self._inputs) and self._writers_matched():
+            msg = itf.TOPICS["ready"][0]()
+            msg.data = json.dumps({"role": self.role})
+            self._ready_pub.publish(msg)
+            self._ready_timer.cancel()
+
+
+def _skip_to_newest(node: Any, states: dict[int, Any], extra: dict[int, Any]) -> None:
+    """A controller behind the plant in real time drops the stale samples and computes on the newest one, as a real
+    loop that overran would; the plant holds its last command. In lockstep every sample is answered (with a command
+    delay the plant runs ahead, so several states can be pending there)."""
+    if node.real_time and len(states) > 1:
+        newest = max(states)
+        for k in [k for k in states if k < newest]:
+            del states[k]
+        for k in [k for k in extra if k < newest]:
+            del extra[k]
+        node.next_k = newest
