@@ -287,7 +287,7 @@ class BagContents:
 
 @contextlib.contextmanager
 def mcap_errors(path: Path) -> Iterator[None]:
-    """Turn whatever the mcap reader raises on a damaged file (it raises many types; see issue 5) into one
+    """Turn whatever the mcap reader raises on a damaged file (it raises many types) into one
     BagError naming the file."""
     try:
         yield

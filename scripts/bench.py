@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark: every stage against its bound, measured in the same run (issue 4). Prints one table, writes JSON.
+"""Benchmark: every stage against its bound, measured in the same run. Prints one table, writes JSON.
 
 Rows: the core (one paper case, multirate and continuous: wall, real-time factor, us per plant derivative); the
 bound for the graph (a bare rclpy publish/subscribe round trip within one process and between two, EventsExecutor

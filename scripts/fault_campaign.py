@@ -170,7 +170,7 @@ def _user_tree(root: Path) -> Path:
 
 
 def hostile_cases(work: Path, bag: Path | None) -> list[dict]:
-    """Every hostile input and output path of issue 13 through the CLI, each in its own process: the exit code,
+    """Every hostile input and output path through the CLI, each in its own process: the exit code,
     no traceback, one message, and nothing touched in the user's folder."""
     home = _user_tree(work / "hostile")
     scen_dir = work / "hostile" / "scenarios"
@@ -515,11 +515,36 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def assemble_doc() -> None:
-    """docs/RELIABILITY.md = docs/RELIABILITY_notes.md (the design, by hand) + the latest campaign (generated)."""
-    notes = (ROOT / "docs" / "RELIABILITY_notes.md").read_text()
-    camp = (ROOT / "docs" / "RELIABILITY_campaign.md").read_text()
-    (ROOT / "docs" / "RELIABILITY.md").write_text(notes.rstrip() + "\n\n" + camp)
+def render_campaign(out: dict) -> str:
+    """The campaign's section of docs/RELIABILITY.md, from the JSON it wrote (docs/fault_campaign.json)."""
+    summary, s, rows = out["summary"], out["soak"], out["rows"]
+    text = ["## Latest campaign", "",
+            f"`scripts/fault_campaign.py{' --quick' if out['quick'] else ''}` on {out['date']} ({out['machine']}), "
+            f"{summary['wall_s']:.0f} s.", "",
+            f"- cases: {summary['runs']}; end state as expected: {100 * summary['end_state_as_expected']:.0f}%; "
+            f"bag as classified: {100 * summary['bag_as_classified']:.0f}%; tracebacks: {summary['tracebacks']}; "
+            f"files touched outside the tool's own outputs: {summary['files_touched_outside_outputs']}",
+            f"- a node's death or a signal to the launcher -> the plant and the controllers stopped (the stop "
+            f"latency in the table): median {_fmt(summary['death_to_stopped_median_s'])} s, longest "
+            f"{_fmt(summary['death_to_stopped_max_s'])} s (target {DEATH_TARGET_S:g} s); the bag closed as well: "
+            f"longest {_fmt(summary['death_to_bag_closed_max_s'])} s (the recorder first takes what DDS had "
+            f"delivered, at most 1 s); longest stop after any injection: {_fmt(summary['stop_latency_max_s'])} s",
+            "", table(rows), ""]
+    if s:
+        text += [f"Soak: {s['launches']} consecutive launches, exit codes {s['exit_codes']}; f18 processes left "
+                 f"after: {s['f18_processes_after']}; folders left in the temporary directory: "
+                 f"{s['tmp_f18_dirs_left']}; /dev/shm entries before/after: {s['before']['dev_shm']}/"
+                 f"{s['after']['dev_shm']} (series {s['dev_shm_series']}); open files of the campaign process "
+                 f"{s['before']['open_files']}/{s['after']['open_files']}; its peak RSS "
+                 f"{s['before']['rss_mb']:.0f}/{s['after']['rss_mb']:.0f} MB.", ""]
+    return "\n".join(text)
+
+
+def write_doc(out: dict) -> None:
+    """docs/RELIABILITY.md's generated section (the design around it is written by hand)."""
+    from docsection import replace_section
+
+    replace_section(ROOT / "docs" / "RELIABILITY.md", "scripts/fault_campaign.py", render_campaign(out))
 
 
 def main() -> int:
@@ -527,8 +552,14 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="one onset per fault, fewer mutated files")
     ap.add_argument("--soak", type=int, default=20, help="consecutive launches of the soak (0: none)")
     ap.add_argument("--only", default="", help="comma-separated fault name prefixes (default: all)")
-    ap.add_argument("--write-doc", action="store_true", help="write docs/RELIABILITY_campaign.md and the JSON")
+    ap.add_argument("--write-doc", action="store_true", help="write docs/fault_campaign.json and the campaign's "
+                    "section of docs/RELIABILITY.md")
+    ap.add_argument("--render", action="store_true", help="only render that section again from the JSON")
     args = ap.parse_args()
+    if args.render:
+        write_doc(json.loads((ROOT / "docs" / "fault_campaign.json").read_text()))
+        print("wrote the generated section of docs/RELIABILITY.md")
+        return 0
     t0 = time.monotonic()
     rows, notes = run_campaign(args.quick, args.only.split(",") if args.only else None)
     s = soak(args.soak) if args.soak else None
@@ -554,29 +585,8 @@ def main() -> int:
         out = {"date": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{os.cpu_count()} cores", "quick": args.quick,
                "rows": rows, "summary": summary, "soak": s, "notes": notes}
         (ROOT / "docs" / "fault_campaign.json").write_text(json.dumps(out, indent=1))
-        text = ["## Latest campaign", "",
-                f"`scripts/fault_campaign.py{' --quick' if args.quick else ''}` on {out['date']} "
-                f"({out['machine']}), {summary['wall_s']:.0f} s.", "",
-                f"- cases: {summary['runs']}; end state as expected: {100 * summary['end_state_as_expected']:.0f}%; "
-                f"bag as classified: {100 * summary['bag_as_classified']:.0f}%; tracebacks: {summary['tracebacks']}; "
-                f"files touched outside the tool's own outputs: {summary['files_touched_outside_outputs']}",
-                f"- a node's death or a signal to the launcher -> the plant and the controllers stopped (the stop "
-                f"latency in the table): median {_fmt(summary['death_to_stopped_median_s'])} s, longest "
-                f"{_fmt(summary['death_to_stopped_max_s'])} s (target {DEATH_TARGET_S:g} s); the bag closed as well: "
-                f"longest {_fmt(summary['death_to_bag_closed_max_s'])} s (the recorder first takes what DDS had "
-                f"delivered, at most 1 s); longest stop after any injection: "
-                f"{_fmt(summary['stop_latency_max_s'])} s", ""]
-        text += [table(rows), ""]
-        if s:
-            text += [f"Soak: {s['launches']} consecutive launches, exit codes {s['exit_codes']}; f18 processes left "
-                     f"after: {s['f18_processes_after']}; folders left in the temporary directory: "
-                     f"{s['tmp_f18_dirs_left']}; /dev/shm entries before/after: {s['before']['dev_shm']}/"
-                     f"{s['after']['dev_shm']} (series {s['dev_shm_series']}); open files of the campaign process "
-                     f"{s['before']['open_files']}/{s['after']['open_files']}; its peak RSS "
-                     f"{s['before']['rss_mb']:.0f}/{s['after']['rss_mb']:.0f} MB.", ""]
-        (ROOT / "docs" / "RELIABILITY_campaign.md").write_text("\n".join(text) + "\n")
-        assemble_doc()
-        print("wrote docs/RELIABILITY.md, docs/RELIABILITY_campaign.md, docs/fault_campaign.json")
+        write_doc(out)
+        print("wrote docs/RELIABILITY.md (its generated section) and docs/fault_campaign.json")
     ok = (summary["end_state_as_expected"] == 1.0 and summary["bag_as_classified"] == 1.0
           and summary["tracebacks"] == 0 and summary["files_touched_outside_outputs"] == 0)
     return 0 if ok else 1

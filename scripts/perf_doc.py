@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Render docs/PERFORMANCE.md from the JSON that scripts/bench.py writes: python scripts/perf_doc.py [bench.json]"""
+"""Render the measured section of docs/PERFORMANCE.md from the JSON that scripts/bench.py writes:
+python scripts/perf_doc.py [bench.json]. The reasoning around the section is written by hand."""
 
 import json
 import sys
@@ -19,20 +20,20 @@ def fmt(v):  # type: ignore[no-untyped-def]
 def main() -> int:
     src = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "docs" / "bench.json"
     b = json.loads(src.read_text())
-    L = ["# Performance", "",
+    L = ["## Measured", "",
          f"Measured by `scripts/bench.py`{' --quick' if b['quick'] else ''} on {b['date']} ({b['machine']}); every "
-         "row of one table comes from the same run, so that the ratios hold on any machine. Targets are issue 4's.",
+         "row of one table comes from the same run, so that the ratios hold on any machine. The targets are those of "
+         "scripts/bench.py.",
          ""]
-    intro = ROOT / "docs" / "PERFORMANCE_notes.md"
-    if intro.exists():
-        L += intro.read_text().splitlines() + [""]
     for r in b["rows"]:
-        L.append(f"## {r['stage']}")
+        L.append(f"### {r['stage']}")
         L.append("")
         L += [f"- {k}: {fmt(v)}" for k, v in r.items() if k != "stage"]
         L.append("")
-    (ROOT / "docs" / "PERFORMANCE.md").write_text("\n".join(L) + "\n")
-    print("wrote docs/PERFORMANCE.md")
+    from docsection import replace_section
+
+    replace_section(ROOT / "docs" / "PERFORMANCE.md", "scripts/perf_doc.py", "\n".join(L))
+    print("wrote the measured section of docs/PERFORMANCE.md")
     return 0
 
 

@@ -36,6 +36,49 @@ from f18_sil.core.safe_io import OutputFiles, read_text_capped  # noqa: E402
 CASES = ("paper-fc1-turn", "paper-fc1-helix", "paper-fc2-turn", "paper-fc2-helix")
 FACTORS = (0.3, 0.5, 0.7, 0.9, 1.1, 1.3, 1.5, 1.7)
 
+#: the reasoning at the top of RESULTS.md (the tables below it are measured)
+PREAMBLE = """## How to read this
+
+**Our plant is not the paper's.** The paper takes its coefficients from its Ref. 39, a table we do not have.
+Ours are derived at trim from the public polynomial F/A-18 model (shared/params/README.md,
+`f18_sim/core/derivation.py`). The structure (Eqs. 1-5) is the paper's, but the numbers differ. Our FC1 alpha0 is
+0.0835 rad (the paper prints 0.0691). The public model has no speed derivatives. Its m_alpha = +2.0 1/s^2 makes the
+bare airframe pitch-unstable at FC1. The deflection sign conventions may differ from Ref. 39's. So the paper's
+figures cannot be matched digit for digit. What can be compared: the structure of the responses, the magnitudes,
+and whether the paper's claim holds, i.e. that the two-layer controller tracks the climbing turn and the helix
+with the design model 70% off.
+
+**Settings compared, all at the paper's uncertainty** (design model = 0.3 x the aerodynamic force derivatives
+C_Lalpha, C_LV, C_Dalpha, C_DV, C_Qbeta, C_QV; ERRATA E10, README "Readings"):
+
+* *literal reading*: sgn replaced by sat with eps = 0.001 on every outer channel (as the paper does for the inner
+  laws), the design model's own acceleration in s1 (E12), and the Eq. (43) filter. This is the paper read as
+  printed, and it is the trap ERRATA E11/E12 describe.
+* *ERRATA E13 eps*: boundary layers (0.5, 0.5, 0.5 ft/s^2, 0.1 rad), measured acceleration without surface forces,
+  Eq. (43) filter.
+* *project setting* (the presets): boundary layers (3, 3, 3 ft/s^2, 0.1 rad), measured acceleration without surface
+  forces, and in multirate the first-order-hold rate transition (E14). These are the minimal choices we found that
+  make the paper's claim hold in all four cases. Each is argued in the README, section "Readings we had to choose".
+
+"continuous" is the paper's setting: every law is evaluated at every RK4 stage, at 2 kHz (see the step-size table at
+the end). "multirate" is the discrete law of the ROS 2 graph: outer 50 Hz, inner 500 Hz, plant 1 kHz.
+
+**Acceptance**: bounded, max position error within 10 ft, final turn error below 0.01 ft, deflections
+within |delta_a| <= 25 deg, |delta_r| <= 30 deg, delta_e in [-24, +10.5] deg (signed ranges, as the HARV limits),
+no chattering. Chattering is stated as the total variation of each deflection per second (deg/s), computed on the
+plant-rate samples.
+
+**Why the paper's errors are larger than ours.** The paper reports max errors of 4.6-11 ft and, in the helix, final
+errors of several feet, which it attributes to f_omega* = 0. Ours are below 1 ft. Our inner loop is not the reason: it
+also runs with f_omega* = 0 (E9). We cannot tell how much of the difference comes from Ref. 39's coefficients and
+how much from the paper's (unstated) outer boundary layers and integration; we report what we measure.
+
+**Beyond the paper.** The uncertainty sweep shows where the controller holds for design-model factors from 0.3
+(70% low) to 1.7 (70% high), with both rate transitions. The paper's Assumption 1 (Eq. 17, ||Delta B_s B_s*^-1|| <
+1) needs a factor above 0.5 for the lift and side-force terms. At 0.3 the paper's stability argument does not apply,
+and what holds there holds by margin, not by the proof.
+"""
+
 
 def run_one(job: tuple[str, list[str], str, bool, str]) -> dict:
     case, overrides, mode, keep_series, fig_dir = job
@@ -158,7 +201,7 @@ def write_markdown(results: list[dict], path: Path, elapsed: float, quick: bool)
          f"{platform.python_version()}, {len(results)} runs in {elapsed:.0f} s on 2 processes)"
          + (" -- QUICK 20 s RUNS, not the study" if quick else "") + ".", "",
          "Every number below was measured by that script; rerun it to regenerate this file.", ""]
-    L += open(ROOT / "docs" / "RESULTS_preamble.md").read().splitlines() + [""]
+    L += PREAMBLE.splitlines() + [""]
     for case in CASES:
         L += [f"## {case}", ""]
         cols = {"paper": PAPER_RESULTS[case]}

@@ -104,8 +104,8 @@ def super_twisting(s2: float, eta: float, p1: float, p2: float, eps: float) -> t
 
 
 #: Where the default surface limits come from.
-SURFACE_LIMITS_SOURCE = ("F/A-18 HARV simulation position and rate limits as stated in the project's reliability "
-                         "issue (stabilator -24/+10.5 deg, 40 deg/s; aileron -25/+42 deg, 100 deg/s; rudder +-30 deg, "
+SURFACE_LIMITS_SOURCE = ("F/A-18 HARV simulation position and rate limits as the project's requirements state "
+                         "them (stabilator -24/+10.5 deg, 40 deg/s; aileron -25/+42 deg, 100 deg/s; rudder +-30 deg, "
                          "82 deg/s); not checked against a primary HARV document here")
 
 

@@ -41,7 +41,7 @@ SURFACE_NAMES = ("aileron", "rudder", "stabilator")
 # --- QoS ---------------------------------------------------------------------------------------------------------
 #: Lockstep and recorded topics: RELIABLE (a lost state or command would stall the barrier or corrupt the bag) and
 #: KEEP_ALL (no sample is overwritten before every reader has it: a recorder that falls behind slows the writer down
-#: instead of losing messages; with KEEP_LAST 100 a starved recorder lost 9 of 2001 states here), VOLATILE (acked
+#: instead of losing messages, as KEEP_LAST would), VOLATILE (acked
 #: samples are freed; no late joiner needs history because the plant starts only after every node has announced
 #: on ``ready`` that its subscriptions are matched).
 LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1, reliability=ReliabilityPolicy.RELIABLE,

@@ -78,7 +78,7 @@ def prepare_run(scen: sc.Scenario, bag_root: Path, run_id: str | None = None, co
             "expected_counts": schedule_of(cfg).expected_counts(),
             "scenario_yaml": yaml.safe_dump(scen.resolved, sort_keys=False),
             "params_json": json.dumps(cfg.truth.to_dict()), "compression": compression, "engine": engine,
-            # measured: 35 MB per simulated minute uncompressed; the recorder refuses to start below 1 MB per second
+            # the recorder refuses to start below 1 MB free per simulated second (docs/PERFORMANCE.md: bag sizes)
             "expected_bag_bytes": int(cfg.duration_s * 1.0e6),
         }
         mf.write_text(yaml.safe_dump(manifest, sort_keys=False))

@@ -2,7 +2,7 @@
 deserialize/serialize), laid out as rosbag2 does. ``log_time`` and ``publish_time`` are the message's own sim-time
 stamp, read straight from the CDR bytes (header stamp, or the step index of a labelled array).
 
-Small chunks (64 KiB) with CRCs, so that a crash loses little: the open chunk (see issue 5).
+Small chunks (64 KiB) with CRCs, so that a crash loses little: the open chunk.
 The run manifest (run id, resolved scenario, parameter set, version) and, at close, the end state are MCAP metadata
 records; ``metadata.yaml`` is written at close, as rosbag2 does.
 
