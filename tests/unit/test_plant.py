@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from f18_sim.core.eom import Plant, body_yaw, euler_angles
-from f18_sim.core.integrate import rk4_step
+from f18_sim.core.stepper import PlantStepper
 
 
 def test_trim_derivatives_vanish(params):
@@ -17,12 +17,10 @@ def test_trim_derivatives_vanish(params):
 
 
 def test_straight_flight_x_equals_V_t(fc1):
-    """At gamma = chi = 0 in trim, x(t) = V0 t exactly (up to RK4 rounding)."""
-    plant = Plant(fc1)
-    x = plant.trim_state()
-    dt = 1e-3
-    for k in range(2000):
-        x = rk4_step(lambda t, s: plant.derivative(s, (0.0, 0.0, 0.0), 0.0), k * dt, x, dt)
+    """At gamma = chi = 0 in trim, x(t) = V0 t exactly (up to RK4 rounding): the plant's own step, 2 s at 1 kHz."""
+    st = PlantStepper(Plant(fc1), 1e-3)
+    for _ in range(2000):
+        x = st.advance(np.zeros(3), 0.0)
     assert x[0] == pytest.approx(fc1.V0_ft_s * 2.0, rel=1e-9)
     assert abs(x[2] + fc1.H_ft) < 1e-6
 
