@@ -27,12 +27,13 @@ from f18_outer_ctrl.core import _design_model_generated as design_model
 from f18_outer_ctrl.core import smc
 from f18_refgen.core import reference
 from f18_sil.core import loop, schedule
-from f18_sim.core import envelope, eom, saturation, stepper
+from f18_sim.core import atmosphere, envelope, eom, saturation, stepper
 
 #: (module, the plain functions of it that the compiled code calls)
 SOURCES = (
     (saturation, ("sat",)),
-    (eom, ("euler_angles", "forces", "rates_rhs", "rhs")),
+    (atmosphere, ("isa", "isa_density")),
+    (eom, ("euler_angles", "density_ratio", "forces", "rates_rhs", "rhs")),
     (envelope, ("state_violation", "command_violation")),
     (stepper, ("rk4_plant", "accel_ned", "state_row", "plant_rows")),
     (reference, ("reference_derivative", "segment_at", "reference_step", "reference_outputs", "reference_rows")),

@@ -24,7 +24,7 @@ from f18_sil.core.errors import F18SilError, ScenarioError, out_of_range
 from f18_sil.core.safe_io import read_text_capped
 from f18_sim.core.config import Key, keyed
 from f18_sim.core.derivation import derive_params
-from f18_sim.core.eom import PlantOptions
+from f18_sim.core.eom import ATMOSPHERES, PlantOptions
 from f18_sim.core.params import AERO_COEFFICIENTS, M_ALPHA_CHOICES, F18Params, load_params
 
 PRESETS = ("paper-fc1-turn", "paper-fc1-helix", "paper-fc2-turn", "paper-fc2-helix")
@@ -61,6 +61,9 @@ PARAMS_KEYS = (
         choices=M_ALPHA_CHOICES),
     Key("surface_forces", "bool", True, "C_Ldelta_e, C_Qdelta_r in the simulated plant (the design neglects them)"),
     Key("extra_surface_forces", "bool", False, "C_Ddelta_e, C_Qdelta_a (public model, not in the paper's Eq. 3)"),
+    Key("atmosphere", "choice", "constant", "the simulated plant's air: constant (the paper: the trim density "
+        "everywhere) or isa (US 1976 density at the aircraft's altitude); the design models keep the trim values",
+        choices=ATMOSPHERES),
 )
 MANEUVER_KEYS = (
     Key("type", "choice", "turn", "turn, helix, or piecewise (maneuver.segments)",
@@ -333,7 +336,8 @@ def build(doc: dict[str, Any], truth: F18Params | None = None) -> Scenario:
             rates=rates,
             ref_lambdas_per_s=(float(ref["lambda_V_per_s"]), float(ref["lambda_chi_per_s"]),
                                float(ref["lambda_gamma_per_s"])),
-            plant_options=PlantOptions(bool(r["params"]["surface_forces"]), bool(r["params"]["extra_surface_forces"])),
+            plant_options=PlantOptions(bool(r["params"]["surface_forces"]), bool(r["params"]["extra_surface_forces"]),
+                                       r["params"]["atmosphere"]),
             accel_source=o["accel_source"], surface_limits=limits)
     except ScenarioError:
         raise

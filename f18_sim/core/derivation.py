@@ -19,6 +19,7 @@ import numpy as np
 from numpy.polynomial import Polynomial
 from scipy.optimize import root
 
+from f18_sim.core.atmosphere import FT_M, G0_M_S2, isa
 from f18_sim.core.errors import ParameterError, out_of_range
 from f18_sim.core.params import M_ALPHA_CHOICES, F18Params
 
@@ -52,11 +53,8 @@ POLY = {k: Polynomial(v) for k, v in _COEFFS.items()}
 GEOMETRY = {"S_ft2": 400.0, "b_ft": 37.42, "cbar_ft": 11.52, "mass_slug": 1034.5}
 INERTIA_SLUGFT2 = {"Ix": 23000.0, "Iy": 151293.0, "Iz": 169945.0}  # Ixz = -2971 neglected, as the paper does
 
-# --- US Standard Atmosphere 1976 (troposphere and lower stratosphere) ----------------------------------------------
-_FT_M = 0.3048
-_KGM3_PER_SLUGFT3 = 515.378818
-_R_AIR, _GAMMA_AIR, _G0_SI, _R_EARTH_M = 287.05287, 1.4, 9.80665, 6356766.0
-G0_FT_S2 = _G0_SI / _FT_M
+# --- US Standard Atmosphere 1976 (f18_sim.core.atmosphere) ----------------------------------------------------------
+G0_FT_S2 = G0_M_S2 / FT_M
 
 
 @dataclass(frozen=True)
@@ -71,18 +69,7 @@ def isa_1976(h_ft: float) -> Atmosphere:
     """ISA at geometric altitude ``h_ft`` (0 to 65,617 ft: troposphere and the isothermal layer)."""
     if not 0.0 <= h_ft <= 65617.0:
         raise ParameterError(out_of_range("altitude H_ft", h_ft, "[0, 65617] ft (ISA up to 20 km)"))
-    z_m = h_ft * _FT_M
-    h_m = _R_EARTH_M * z_m / (_R_EARTH_M + z_m)  # geopotential altitude
-    T0, p0, lapse = 288.15, 101325.0, 0.0065
-    if h_m <= 11000.0:
-        T = T0 - lapse * h_m
-        p = p0 * (T / T0) ** (_G0_SI / (lapse * _R_AIR))
-    else:
-        T = T0 - lapse * 11000.0
-        p11 = p0 * (T / T0) ** (_G0_SI / (lapse * _R_AIR))
-        p = p11 * math.exp(-_G0_SI * (h_m - 11000.0) / (_R_AIR * T))
-    rho = p / (_R_AIR * T)
-    return Atmosphere(rho / _KGM3_PER_SLUGFT3, math.sqrt(_GAMMA_AIR * _R_AIR * T) / _FT_M, T, p)
+    return Atmosphere(*isa(h_ft))
 
 
 def _lift_drag_pitch(alpha: float, ds: float) -> tuple[float, float, float]:

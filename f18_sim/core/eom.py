@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from f18_sim.core.atmosphere import isa_density
+from f18_sim.core.errors import ParameterError, out_of_range
 from f18_sim.core.params import F18Params
 
 N_STATES = 13
@@ -52,12 +54,18 @@ def body_yaw(chi: float, gamma: float, mu: float, alpha: float, beta: float) -> 
     return math.atan2(bx[1], bx[0])
 
 
+ATMOSPHERES = ("constant", "isa")
+
+
 @dataclass(frozen=True)
 class PlantOptions:
-    """Which control-surface forces the simulated plant includes (the design model includes none)."""
+    """Which control-surface forces the simulated plant includes (the design model includes none), and its air:
+    ``constant`` (the paper: the trim density everywhere) or ``isa`` (US 1976 density at the aircraft's altitude,
+    scaling the forces and the moments of Eqs. 3, 5 by rho(h) / rho(H_trim))."""
 
     surface_forces: bool = True  # C_Ldelta_e, C_Qdelta_r of Eq. (3): neglected in design, restored in simulation
     extra_surface_forces: bool = False  # C_Ddelta_e, C_Qdelta_a: in the public model, not in the paper's Eq. (3)
+    atmosphere: str = "constant"
 
 
 #: Order of the coefficient tuple the scalar functions below take (:func:`plant_coefficients` builds it). The
@@ -67,19 +75,28 @@ PLANT_COEFFICIENTS = ("half_rho_S", "mass_slug", "g0_ft_s2", "V0_ft_s", "alpha0_
                       "C_Q0", "C_Qbeta", "C_QV", "C_Qdelta_r", "C_Qdelta_a",
                       "l_beta", "l_q", "l_r", "l_betaalpha", "l_ralpha", "l_p", "l_delta_a", "l_delta_r", "i1",
                       "m_alpha", "m_q", "m_V", "m_alphadot", "m_delta_e", "i2",
-                      "n_beta", "n_r", "n_p", "n_palpha", "n_q", "n_delta_a", "n_delta_r", "i3")
+                      "n_beta", "n_r", "n_p", "n_palpha", "n_q", "n_delta_a", "n_delta_r", "i3",
+                      "isa_on", "H_trim_ft", "rho_isa_trim_slug_ft3")
 _FLIGHT, _FORCE, _MOMENT = slice(0, 6), slice(6, 19), slice(19, 42)  # the three groups of PLANT_COEFFICIENTS
 
 
 # The right-hand side is written as plain functions of scalars and a coefficient tuple, so that one source serves
 # the readable engine (interpreted) and the compiled one (f18_sil.core.compiled compiles these same functions).
 
-def forces(V: float, alpha: float, beta: float, da: float, dr: float, de: float, c: tuple) -> tuple:
-    """Lift, drag and side force Q (= -Y_wind, ERRATA E4) of Eq. (3) [lbf]."""
+def density_ratio(x, c: tuple) -> float:  # type: ignore[no-untyped-def]
+    """rho(h) / rho(H_trim) at the state's altitude h = -z with the ISA atmosphere; exactly 1 with the constant one."""
+    if c[42] == 0.0:
+        return 1.0
+    return isa_density(-x[IZ]) / c[44]
+
+
+def forces(V: float, alpha: float, beta: float, da: float, dr: float, de: float, c: tuple, sigma: float) -> tuple:
+    """Lift, drag and side force Q (= -Y_wind, ERRATA E4) of Eq. (3) [lbf]; ``sigma`` is the density ratio
+    (:func:`density_ratio`)."""
     half_rho_S, mass_slug, g0_ft_s2, V0_ft_s, alpha0_rad, cos_theta0 = c[_FLIGHT]
     (C_L0, C_Lalpha, C_LV, C_Ldelta_e, C_D0, C_Dalpha, C_DV, C_Ddelta_e, C_Q0, C_Qbeta, C_QV, C_Qdelta_r,
      C_Qdelta_a) = c[_FORCE]
-    qS = half_rho_S * V * V
+    qS = half_rho_S * sigma * V * V
     dal, dV = alpha - alpha0_rad, V - V0_ft_s
     L = qS * (C_L0 + C_Lalpha * dal + C_LV * dV + C_Ldelta_e * de)
     D = qS * (C_D0 + C_Dalpha * dal + C_DV * dV + C_Ddelta_e * de)
@@ -95,7 +112,8 @@ def rates_rhs(x, da: float, dr: float, de: float, c: tuple) -> tuple:
     V, gamma, chi, mu, alpha, beta = x[IV], x[IGAMMA], x[ICHI], x[IMU], x[IALPHA], x[IBETA]
     p, q, r = x[IP], x[IQ], x[IR]
     vr = V / V0_ft_s
-    k2 = vr * vr  # a product, not ** 2: libm pow(x, 2) differs from x*x in the last bit
+    # the dynamic-pressure ratio; a product, not ** 2: libm pow(x, 2) differs from x*x in the last bit
+    k2 = density_ratio(x, c) * vr * vr
     dal, dV = alpha - alpha0_rad, V - V0_ft_s
     theta, phi = euler_angles(chi, gamma, mu, alpha, beta)
     pd = k2 * (l_beta * beta + l_q * q + l_r * r + (l_betaalpha * beta + l_ralpha * r) * dal
@@ -114,7 +132,7 @@ def rhs(x, da: float, dr: float, de: float, thrust_rate: float, c: tuple) -> tup
     V, chi, gamma, mu, alpha, beta = x[IV], x[ICHI], x[IGAMMA], x[IMU], x[IALPHA], x[IBETA]
     p, q, r, T = x[IP], x[IQ], x[IR], x[IT]
     m, g = c[1], c[2]
-    L, D, Q = forces(V, alpha, beta, da, dr, de, c)
+    L, D, Q = forces(V, alpha, beta, da, dr, de, c, density_ratio(x, c))
     sa, ca, sb, cb = math.sin(alpha), math.cos(alpha), math.sin(beta), math.cos(beta)
     sg, cg, sm, cm = math.sin(gamma), math.cos(gamma), math.sin(mu), math.cos(mu)
     sc, cc = math.sin(chi), math.cos(chi)
@@ -144,8 +162,8 @@ class Plant:
 
     def forces_lbf(self, V: float, alpha: float, beta: float, da: float, dr: float, de: float
                    ) -> tuple[float, float, float]:
-        """Lift, drag and side force Q (= -Y_wind, ERRATA E4) of Eq. (3)."""
-        return forces(V, alpha, beta, da, dr, de, self.coefficients)
+        """Lift, drag and side force Q (= -Y_wind, ERRATA E4) of Eq. (3), at the trim density."""
+        return forces(V, alpha, beta, da, dr, de, self.coefficients, 1.0)
 
     def rates_derivative(self, x: FloatArray | list[float], da: float, dr: float, de: float
                          ) -> tuple[float, float, float]:
@@ -182,7 +200,12 @@ def plant_coefficients(params: F18Params, options: PlantOptions = PlantOptions()
     p = params
     sf = 1.0 if options.surface_forces else 0.0
     xf = 1.0 if options.extra_surface_forces else 0.0
+    if options.atmosphere not in ATMOSPHERES:
+        raise ParameterError(out_of_range("params.atmosphere", options.atmosphere, f"one of {list(ATMOSPHERES)}"))
+    isa_on = options.atmosphere == "isa"
     derived = {"half_rho_S": 0.5 * p.rho_slug_ft3 * p.S_ft2, "cos_theta0": math.cos(p.theta0_rad),
+               "isa_on": 1.0 if isa_on else 0.0, "H_trim_ft": p.H_ft,
+               "rho_isa_trim_slug_ft3": isa_density(p.H_ft) if isa_on else 0.0,
                "C_Ldelta_e": sf * p.C_Ldelta_e, "C_Qdelta_r": sf * p.C_Qdelta_r,
                "C_Ddelta_e": xf * p.C_Ddelta_e, "C_Qdelta_a": xf * p.C_Qdelta_a}
     return tuple(float(derived[n]) if n in derived else float(getattr(p, n)) for n in PLANT_COEFFICIENTS)

@@ -107,7 +107,8 @@ def accel_coefficients(plant: Plant, accel_source: str) -> tuple:
     the control-surface forces (``measured_no_surface``; ``design`` uses the design model's own X1'')."""
     if accel_source == "measured":
         return plant.coefficients
-    return plant_coefficients(plant.params, PlantOptions(surface_forces=False, extra_surface_forces=False))
+    return plant_coefficients(plant.params, PlantOptions(surface_forces=False, extra_surface_forces=False,
+                                                         atmosphere=plant.options.atmosphere))
 
 
 class PlantStepper:

@@ -332,3 +332,17 @@ def test_the_readable_engine_in_the_graph_equals_the_core(tmp_path):
     np.testing.assert_array_equal(s["x"], core.x)
     np.testing.assert_array_equal(s["delta_rad"], core.delta_rad)
     assert np.max(np.abs(core.x[-1, 9:12])) > 1e-3  # the maneuver had started: a non-trivial comparison
+
+
+def test_the_isa_truth_plant_in_the_graph_equals_the_core(tmp_path):
+    """params.atmosphere = isa (the truth plant's density at its altitude): the graph's bag equals the core's run
+    bit for bit, and the climb moved the aircraft off its trim altitude (so the density changed)."""
+    scen = sc.load("paper-fc1-turn", ["duration_s=4", "maneuver.t_start_s=0.5", "params.atmosphere=isa"])
+    setup = prepare_run(scen, tmp_path, run_id="isa-4s")
+    with domain_lease() as domain:
+        state, reason, _ = run_composed(setup.manifest, setup.params_file, domain_id=domain)
+    assert state == "COMPLETED", reason
+    s, core = read_bag(setup.bag_dir).series, simulate(scen.config, "multirate")
+    np.testing.assert_array_equal(s["x"], core.x)
+    # measured: 8.3 ft up by 4 s, so the ISA density (and every force) differs from the constant plant's
+    assert -core.x[-1, 2] - scen.config.truth.H_ft > 1.0
