@@ -75,9 +75,41 @@ how much from the paper's (unstated) outer boundary layers and integration; we r
 
 **Beyond the paper.** The uncertainty sweep shows where the controller holds for design-model factors from 0.3
 (70% low) to 1.7 (70% high), with both rate transitions. The paper's Assumption 1 (Eq. 17, ||Delta B_s B_s*^-1|| <
-1) needs a factor above 0.5 for the lift and side-force terms. At 0.3 the paper's stability argument does not apply,
-and what holds there holds by margin, not by the proof.
+1) holds for the lift terms alone above a factor of about 0.5, but with our coefficient set the side-force term
+dominates (the table below, at trim): it fails at every factor of the sweep but 1.0, and for an error of C_Qbeta
+alone above about 1.7% at FC1 and 1.0% at FC2 (the norm is linear in that error). So the paper's stability argument covers none of the uncertain cases, and
+what holds there holds by margin, not by the proof.
 """
+
+
+def assumption1_table() -> list[str]:
+    """||Delta B_s B_s*^-1|| (2-norm) at trim, for the design-model factors of the sweep: the six force derivatives
+    scaled together, the lift terms alone, and C_Qbeta alone with a small error (Assumption 1 needs < 1)."""
+    import numpy as np
+
+    from f18_outer_ctrl.core.smc import DesignModel
+    from f18_sil.core import scenario as sc
+    from f18_sim.core.eom import Plant
+
+    rows = ["| condition | scaled | " + " | ".join(f"x{f:g}" for f in (0.3, 0.5, 0.7, 0.9, 1.1, 1.3)) + " | C_Qbeta "
+            "+1% | C_Qbeta +2% |", "|---|---|" + "---|" * 8]
+    for preset in ("paper-fc1-turn", "paper-fc2-turn"):
+        truth = sc.load(preset).config.truth
+        x = Plant(truth).trim_state()
+
+        def B_s(params):  # type: ignore[no-untyped-def]
+            _, _, B_jerk, _, B_beta = DesignModel(params).terms(x)
+            return np.vstack([B_jerk, B_beta])
+
+        def norm(params) -> str:  # type: ignore[no-untyped-def]
+            Bn = B_s(params)
+            return f"{np.linalg.norm((B_s(truth) - Bn) @ np.linalg.inv(Bn), 2):.3g}"
+
+        for label, names in (("all six", sc.DEFAULT_UNCERTAIN), ("lift (C_Lalpha, C_LV)", ["C_Lalpha", "C_LV"])):
+            cells = [norm(truth.scaled(f, names)) for f in (0.3, 0.5, 0.7, 0.9, 1.1, 1.3)]
+            q = [norm(truth.scaled(1.0 + e, ["C_Qbeta"])) for e in (0.01, 0.02)] if label == "all six" else ["", ""]
+            rows.append(f"| {truth.name} | {label} | " + " | ".join(cells + q) + " |")
+    return ["Assumption 1 at trim, ||Delta B_s B_s*^-1|| (2-norm; it needs < 1):", ""] + rows
 
 
 def run_one(job: tuple[str, list[str], str, bool, str]) -> dict:
@@ -201,7 +233,7 @@ def write_markdown(results: list[dict], path: Path, elapsed: float, quick: bool)
          f"{platform.python_version()}, {len(results)} runs in {elapsed:.0f} s on 2 processes)"
          + (" -- QUICK 20 s RUNS, not the study" if quick else "") + ".", "",
          "Every number below was measured by that script; rerun it to regenerate this file.", ""]
-    L += PREAMBLE.splitlines() + [""]
+    L += PREAMBLE.splitlines() + [""] + assumption1_table() + [""]
     for case in CASES:
         L += [f"## {case}", ""]
         cols = {"paper": PAPER_RESULTS[case]}

@@ -49,7 +49,8 @@ SCENARIO_KEYS = (
         "setting, README)", choices=MODES),
 )
 FLIGHT_CONDITION_KEYS = (
-    Key("preset", "text", "FC1", "a condition of the parameter table (FC1: 30,000 ft M 0.7; FC2: 25,000 ft M 0.8)"),
+    Key("preset", "text", None, "a condition of the parameter table (FC1: 30,000 ft M 0.7; FC2: 25,000 ft M 0.8); "
+        "FC1 when neither this nor altitude_ft/mach is given; refused together with them"),
     Key("altitude_ft", "number", None, "with mach: derive the parameters at this trim (f18_sim.core.derivation)",
         "ft", lo=0.0, hi=65617.0, lo_open=False),
     Key("mach", "number", None, "with altitude_ft: the trim Mach number", "", lo=0.1, hi=0.95, lo_open=False),
@@ -71,8 +72,10 @@ MANEUVER_KEYS = (
     Key("t_start_s", "number", 10.0, "the commands are (V0, 0, 0) before this", "s", lo=0.0, hi=3600.0,
         lo_open=False),
     Key("dV_ft_s", "number", 50.0, "V* = V0 + dV after t_start (turn, helix)", "ft/s", lo=-300.0, hi=300.0),
-    Key("chi_deg", "number", 180.0, "chi* after t_start (turn)", "deg", lo=-720.0, hi=720.0),
-    Key("gamma_deg", "number", 20.0, "gamma* after t_start", "deg", lo=-80.0, hi=80.0, hi_open=True),
+    Key("chi_deg", "number", 180.0, "chi* after t_start (turn): the heading, absolute, from the trim heading 0 "
+        "(north), positive to the right", "deg", lo=-720.0, hi=720.0),
+    Key("gamma_deg", "number", 20.0, "gamma* after t_start: the flight-path angle, positive climbs", "deg", lo=-80.0,
+        hi=80.0, hi_open=True),
     Key("chi_rate_deg_s", "number", 6.0, "chi* = rate (t - t_start) (helix)", "deg/s", lo=-30.0, hi=30.0),
     Key("segments", "segments", None, "piecewise: {t_start_s, V_ft_s or dV_ft_s, chi_deg, chi_rate_deg_s, "
         "gamma_deg} each; the first at 0"),
@@ -259,11 +262,14 @@ def _truth_params(r: dict[str, Any]) -> F18Params:
     if fc["altitude_ft"] is not None or fc["mach"] is not None:
         if fc["altitude_ft"] is None or fc["mach"] is None:
             raise ScenarioError("flight_condition: give both altitude_ft and mach, or a preset")
+        if fc["preset"] is not None:
+            raise ScenarioError(f"flight_condition.preset = {fc['preset']!r} together with altitude_ft/mach: give "
+                                "one of the two (a preset, or a trim derived at altitude_ft and mach)")
         if pr["file"] is not None:
             raise ScenarioError("params.file with flight_condition.altitude_ft/mach: a file holds its own trims; "
                                 "use flight_condition.preset to pick one")
         return derive_params(float(fc["altitude_ft"]), float(fc["mach"]), pr["m_alpha"])
-    return load_params(pr["file"], fc["preset"], pr["m_alpha"])
+    return load_params(pr["file"], fc["preset"] or "FC1", pr["m_alpha"])
 
 
 def _profile(r: dict[str, Any], V0: float) -> CommandProfile:
