@@ -77,8 +77,8 @@ how much from the paper's (unstated) outer boundary layers and integration; we r
 (70% low) to 1.7 (70% high), with both rate transitions. The paper's Assumption 1 (Eq. 17, ||Delta B_s B_s*^-1|| <
 1) holds for the lift terms alone above a factor of about 0.5, but with our coefficient set the side-force term
 dominates (the table below, at trim): it fails at every factor of the sweep but 1.0, and for an error of C_Qbeta
-alone above about 1.7% at FC1 and 1.0% at FC2 (the norm is nearly linear in that error). So the paper's stability argument covers none of the uncertain cases, and
-what holds there holds by margin, not by the proof.
+alone above about 1.7% at FC1 and 1.0% at FC2 (the norm is nearly linear in that error). So the paper's stability
+argument covers none of the uncertain cases, and what holds there holds by margin, not by the proof.
 """
 
 

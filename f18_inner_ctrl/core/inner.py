@@ -250,7 +250,11 @@ def on_outer_sample(S: InnerState, K: InnerConstants, omega_v, t_s: float) -> No
 def rate_transition(S: InnerState, K: InnerConstants, t_s: float, w_cmd, w_dot) -> None:  # type: ignore[no-untyped-def]
     """The 50 Hz -> 500 Hz rate transition at inner time ``t_s``: the commanded rates and their derivative.
 
-    ``filter`` (paper): omega_v held between outer samples and differentiated by Eq. (43), discretised exactly.
+    ``filter`` (paper): omega_v held between outer samples and differentiated by Eq. (43), H(s) = s/(tau s + 1),
+    discretised exactly for the held input: the state z advances by alpha (u - z), alpha = 1 - exp(-T_i/tau), and
+    the output is the filter's output averaged over the inner period, alpha (u - z) / T_i, so that a step in
+    omega_v integrates to exactly that step (ERRATA E15: the output (u - z)/tau sampled at the period's start
+    integrates to alpha^-1 T_i/tau = 1.213 times it at the paper's numbers).
     ``foh`` (ERRATA E14): omega_v ramped from the previous outer sample to the latest over one outer period, the
     ramp's slope fed forward; it costs one outer period of delay."""
     for i in range(3):
@@ -259,7 +263,7 @@ def rate_transition(S: InnerState, K: InnerConstants, t_s: float, w_cmd, w_dot) 
             w_dot[i] = S.slope[i]
         else:
             w_cmd[i] = S.omega_v[i]
-            w_dot[i] = (S.omega_v[i] - S.z_filter[i]) / K.tau_s  # Eq. (43)
+            w_dot[i] = (S.omega_v[i] - S.z_filter[i]) * K.alpha_filter / K.dt_s  # Eq. (43), ERRATA E15
             S.z_filter[i] = S.z_filter[i] + K.alpha_filter * (S.omega_v[i] - S.z_filter[i])
 
 

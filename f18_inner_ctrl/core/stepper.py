@@ -1,7 +1,8 @@
 """The inner law as a discrete process at its period T_i, with the 50 Hz -> 500 Hz rate transition
 (:func:`~f18_inner_ctrl.core.inner.inner_update` and the functions it calls, written once; ``jit`` compiles them).
 
-``filter`` (paper): omega_v is held between outer samples and differentiated by Eq. (43), discretised exactly.
+``filter`` (paper): omega_v is held between outer samples and differentiated by Eq. (43), discretised exactly
+(the output averaged over each inner period, ERRATA E15).
 ``foh`` (ERRATA E14): omega_v is ramped from the previous outer sample to the latest over one outer period and the
 ramp's slope is fed forward as omega_v_dot; it costs one outer period of delay. xi and eta are updated by forward
 Euler over T_i. Surface limits (:class:`~f18_inner_ctrl.core.inner.SurfaceLimits`) bound the command in rate and

@@ -66,8 +66,7 @@ def test_sat_and_signed_power_edges():
 
 
 def test_derivative_filter_ramp(fc1):
-    """Eq. (43) on a ramp of slope c sampled every inner period settles to c (the exact ZOH discretisation,
-    tau = 5 ms, 2 ms steps)."""
+    """Eq. (43) on a ramp of slope c sampled every inner period settles to c exactly (tau = 5 ms, 2 ms steps)."""
     K = inner_constants(fc1, InnerGains(tau_s=0.005, omega_v_dot_source="filter"), 0.002, 0.002,
                         SurfaceLimits(enabled=False))
     S = inner_state()
@@ -76,9 +75,24 @@ def test_derivative_filter_ramp(fc1):
     for k in range(200):
         on_outer_sample(S, K, np.array([c * k * 0.002, 0.0, 0.0]), k * 0.002)
         rate_transition(S, K, k * 0.002, w_cmd, w_dot)
-    # steady state of the sampled filter on a ramp: c * dt / (tau * alpha) (exactly, for this discretisation)
-    assert w_dot[0] == pytest.approx(c * 0.002 / (0.005 * K.alpha_filter), rel=1e-9)
-    assert w_dot[0] == pytest.approx(c, rel=0.25)
+    # steady state on a ramp: z lags u by c T / alpha, and the period-averaged output alpha (u - z) / T is c exactly
+    assert w_dot[0] == pytest.approx(c, rel=1e-9)
+
+
+def test_derivative_filter_integrates_a_step_to_the_step(fc1):
+    """ERRATA E15: a unit step of omega_v through the discretised Eq. (43) filter integrates (sum of w_dot T_i) to
+    1 (the continuous filter's integral), to 1e-12; the output sampled as (u - z)/tau would give 1.213."""
+    K = inner_constants(fc1, InnerGains(tau_s=0.005, omega_v_dot_source="filter"), 0.002, 0.002,
+                        SurfaceLimits(enabled=False))
+    S = inner_state()
+    w_cmd, w_dot = np.empty(3), np.empty(3)
+    on_outer_sample(S, K, np.array([1.0, 0.0, 0.0]), 0.0)
+    total = 0.0
+    for k in range(2000):
+        rate_transition(S, K, k * 0.002, w_cmd, w_dot)
+        total += w_dot[0] * 0.002
+    assert total == pytest.approx(1.0, rel=1e-12)
+    assert 0.002 / (0.005 * K.alpha_filter) == pytest.approx(1.213, abs=5e-4)
 
 
 @pytest.mark.parametrize("kw,field", [({"L_p": 0.0}, "L_p"), ({"mu": (0.5, 1.0, 0.5)}, "mu"),

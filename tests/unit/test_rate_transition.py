@@ -1,10 +1,12 @@
 """The 50 Hz -> 500 Hz rate transition on a steady ramp of omega_v: the derivative the inner law receives.
 
-Analytic target for the paper's Eq. (43) filter on the zero-order-held omega_v (exact discretisation, inner period
-T_i, outer period T_o, time constant tau): in the periodic steady state, k inner samples after an outer update,
-omega_v_dot / slope = (T_o / tau) exp(-k T_i / tau) / (1 - exp(-T_o / tau)). With the paper's numbers that swings
-from 4.07x to 0.111x the true slope within every outer period: a ripple ratio (max / min) of exp(9 T_i / tau) =
-36.6. The first-order hold feeds the ramp's slope forward: ratio 1 by construction."""
+Analytic target for the paper's Eq. (43) filter on the zero-order-held omega_v (exact discretisation with the
+output averaged over each inner period, ERRATA E15; inner period T_i, outer period T_o, time constant tau,
+alpha = 1 - exp(-T_i / tau)): in the periodic steady state, k inner samples after an outer update,
+omega_v_dot / slope = (T_o / T_i) alpha exp(-k T_i / tau) / (1 - exp(-T_o / tau)). With the paper's numbers that
+swings from 3.36x to 0.092x the true slope within every outer period: a ripple ratio (max / min) of
+exp(9 T_i / tau) = 36.6, with a mean over the period of exactly 1. The first-order hold feeds the ramp's slope
+forward: ratio 1 by construction."""
 
 from __future__ import annotations
 
@@ -40,8 +42,10 @@ def _omega_v_dot_over_one_period(fc1, source: str) -> np.ndarray:
 def test_eq43_filter_ripple_matches_the_analytic_periodic_solution(fc1):
     got = _omega_v_dot_over_one_period(fc1, "filter")
     k = np.arange(len(got))
-    want = (T_O / TAU) * np.exp(-k * T_I / TAU) / (1.0 - math.exp(-T_O / TAU))
+    alpha = 1.0 - math.exp(-T_I / TAU)
+    want = (T_O / T_I) * alpha * np.exp(-k * T_I / TAU) / (1.0 - math.exp(-T_O / TAU))
     np.testing.assert_allclose(got, want, rtol=1e-9)
+    assert got.mean() == pytest.approx(1.0, rel=1e-9)  # the period's mean is the true slope
     assert got.max() / got.min() == pytest.approx(math.exp(9 * T_I / TAU), rel=1e-9)  # 36.6
 
 
