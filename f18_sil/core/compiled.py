@@ -44,8 +44,10 @@ SOURCES = (
     (schedule, ("outer_fires", "inner_fires", "computed_at", "delay_line", "run_length")),
     (loop, ("run_loop",)),
 )
-#: inlined into their callers by numba (small functions called every plant step: a call with array arguments costs
-#: more than their body)
+#: inlined into their callers by numba's IR inliner (small functions called every plant step: a call with array
+#: arguments costs more than their body). Only these: inlining the laws, or functions that change a named tuple's
+#: arrays, compiled to wrong results here (numba 0.68.1, warning "variable ... is not in scope"); the golden and
+#: engine-equality tests are what shows an addition to this list is safe.
 INLINED = ("outer_fires", "inner_fires", "computed_at", "delay_line")
 for _mod, _names in SOURCES:
     for _name in _names:
