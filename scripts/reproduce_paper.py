@@ -57,8 +57,11 @@ C_Lalpha, C_LV, C_Dalpha, C_DV, C_Qbeta, C_QV; ERRATA E10, README "Readings"):
 * *ERRATA E13 eps*: boundary layers (0.5, 0.5, 0.5 ft/s^2, 0.1 rad), measured acceleration without surface forces,
   Eq. (43) filter.
 * *project setting* (the presets): boundary layers (3, 3, 3 ft/s^2, 0.1 rad), measured acceleration without surface
-  forces, and in multirate the first-order-hold rate transition (E14). These are the minimal choices we found that
-  make the paper's claim hold in all four cases. Each is argued in the README, section "Readings we had to choose".
+  forces, and in multirate the first-order-hold rate transition (E14). The boundary layers and the acceleration
+  source are what make the paper's claim hold in all four cases; with Eq. (43) discretised as ERRATA E15 says
+  (the filter's output averaged over each inner period), the filter holds too (the sweep's "Eq. 43 filter" rows),
+  and the first-order hold removes its ripple (FC1 turn: peak aileron and rudder 2.9 and 2.0 deg instead of 9.8
+  and 7.2, chatter 0.1-0.4 deg/s instead of 13-20). Each is argued in the README, "Readings we had to choose".
 
 "continuous" is the paper's setting: every law is evaluated at every RK4 stage, at 2 kHz (see the step-size table at
 the end). "multirate" is the discrete law of the ROS 2 graph: outer 50 Hz, inner 500 Hz, plant 1 kHz.
