@@ -237,18 +237,21 @@ def test_cli_answers_any_input_with_0_2_or_3_and_never_a_traceback(user_tree, tm
     assert "Traceback" not in cap.err + cap.out
     after = _snapshot(user_tree)
     assert {k: v for k, v in after.items() if k in before} == before  # the user's files are untouched
+    depth = len(out.relative_to(user_tree).parts)  # pathlib drops "." and "": the path as the tool sees it
     for k in set(after) - set(before):  # anything new is a result of ours, in a folder with our marker
-        top = user_tree.joinpath(*Path(k).parts[:len(parts)])
+        top = user_tree.joinpath(*Path(k).parts[:depth])
         assert (top / MARKER).is_file(), k
-    # and clean up our own result, so that the next example sees the same user tree
+    # and clean up our own result (its files, its marker, the folders it created), so that the next example sees
+    # the same user tree
     if code in (0, 3) and out.is_dir() and (out / MARKER).is_file():
         from f18_sil.core.safe_io import _read_marker, _remove_listed
 
-        _remove_listed(out, _read_marker(out)["files"])
+        _remove_listed(out, _read_marker(out)["files"])  # its files, its marker, then the folder if empty
         parent = out.parent
         while parent != user_tree and not any(parent.iterdir()):
             parent.rmdir()
             parent = parent.parent
+    assert _snapshot(user_tree) == before
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
