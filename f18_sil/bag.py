@@ -34,7 +34,7 @@ import yaml
 from f18_sil.core.errors import F18SilError
 from f18_sil.core.metrics import compute_metrics
 from f18_sil import layout
-from f18_sil.core.schedule import Schedule
+from f18_sil.core.schedule import commands_in_force
 
 BUILTIN = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32",
            "int64", "uint64", "string", "wstring"}
@@ -429,9 +429,8 @@ def _contents(s: Scan, namespace: str) -> BagContents:
     X1r = np.array([R[k][2:5] if k in R else [np.nan] * 3 for k in ks])
     # deflections held, as the plant applies them (the schedule's delay line)
     surfaces.sort()
-    sched = Schedule(dt_ns * 1e-9, 1, 1, delay, int(ks[-1]))
-    d = sched.commands_in_force(np.array([t for t, _ in surfaces], dtype=np.int64),
-                                np.array([v for _, v in surfaces], dtype=float).reshape(len(surfaces), 3), ks, dt_ns)
+    d = commands_in_force(delay, np.array([t for t, _ in surfaces], dtype=np.int64),
+                          np.array([v for _, v in surfaces], dtype=float).reshape(len(surfaces), 3), ks, dt_ns)
     end = status[-1] if status else {"state": "UNKNOWN", "reason": "no run_status message"}
     end_state, reason = str(end.get("state")), str(end.get("reason", ""))
     rec_end = meta.get(END_RECORD, {})

@@ -15,11 +15,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from f18_inner_ctrl.core.inner import (InnerConstants, InnerGains, SurfaceLimits, inner_constants,
-                                       inner_state, inner_update,
-                                       on_outer_sample)
-from f18_sim.core.eom import Plant
-from f18_sim.core.params import F18Params
+from f18_inner_ctrl.core.inner import InnerConstants, inner_state, inner_update, on_outer_sample
 
 FloatArray = NDArray[np.float64]
 
@@ -30,13 +26,6 @@ class InnerStepper:
         self.c_nominal = c_nominal  # the nominal plant's coefficients (f_omega*)
         self.S = inner_state()
         self._update, self._on_outer = jit(inner_update), jit(on_outer_sample)
-
-    @classmethod
-    def of(cls, nominal: F18Params, gains: InnerGains, dt_inner_s: float, dt_outer_s: float,
-           limits: SurfaceLimits = SurfaceLimits(), delta_e_trim_rad: float = 0.0,
-           jit: Callable = lambda f: f) -> InnerStepper:  # type: ignore[type-arg]
-        return cls(inner_constants(nominal, gains, dt_inner_s, dt_outer_s, limits, delta_e_trim_rad),
-                   Plant(nominal).coefficients, jit)
 
     def on_outer(self, omega_v: FloatArray, t_s: float) -> None:
         """A new outer sample omega_v(t_s)."""

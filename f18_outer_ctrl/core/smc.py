@@ -153,11 +153,11 @@ def outer_law(x, R, integrals, a_meas, use_meas: bool, K: OuterConstants, s1, f_
     return cond
 
 
-def outer_update(x, R, a_meas, use_meas: bool, K: OuterConstants, integrals, s1, f_s, B_s, u_c,  # type: ignore[no-untyped-def]
+def outer_update(x, R, integrals, a_meas, use_meas: bool, K: OuterConstants, s1, f_s, B_s, u_c,  # type: ignore[no-untyped-def]
                  integrand) -> float:
-    """The outer law at its period: :func:`outer_law`, then the integrals of Eq. (12) by forward Euler over
-    ``K.dt_s`` (with ``anti_windup``: a channel integrates only inside its boundary layer |s1_i| < eps_i). Returns
-    cond(B_s); nothing is integrated when B_s is singular."""
+    """The outer law at its period: :func:`outer_law` (the same arguments), then the integrals of Eq. (12), in
+    place, by forward Euler over ``K.dt_s`` (with ``anti_windup``: a channel integrates only inside its boundary
+    layer |s1_i| < eps_i). Returns cond(B_s); nothing is integrated when B_s is singular."""
     cond = outer_law(x, R, integrals, a_meas, use_meas, K, s1, f_s, B_s, u_c, integrand)
     if not cond < MAX_CONDITION_B_S:
         return cond
@@ -182,28 +182,35 @@ class OuterOutput:
     cond_B_s: float
 
 
+def outer_output(law, K: OuterConstants, x, ref, integrals, accel_ned) -> OuterOutput:  # type: ignore[no-untyped-def]
+    """Run ``law`` (:func:`outer_law` or :func:`outer_update`, as written or compiled) at state ``x`` and reference
+    ``ref`` (a :class:`Reference`, or its rows (4, 3)) with the measured X1'' ``accel_ned`` (None: the design
+    model's); SingularInputMatrixError when B_s cannot be inverted."""
+    R = ref if isinstance(ref, np.ndarray) else np.array([ref.X1r, ref.X1r_d, ref.X1r_dd, ref.X1r_ddd], dtype=float)
+    x = np.asarray(x, dtype=float)
+    use = accel_ned is not None
+    a = np.asarray(accel_ned, dtype=float) if use else np.zeros(3)
+    s1, f_s, integrand, B_s, u_c = np.zeros(4), np.empty(4), np.empty(4), np.empty((4, 4)), np.zeros(4)
+    cond = law(x, R, integrals, a, use, K, s1, f_s, B_s, u_c, integrand)
+    if not cond < MAX_CONDITION_B_S:
+        raise SingularInputMatrixError(singular_message(cond, x))
+    return OuterOutput(u_c, s1, integrand, float(cond))
+
+
 class OuterController:
     """Eq. (21): u_c = B_s*^-1 (-f_s* - K2 s1 - K1 sat(s1/eps)) (:func:`outer_law`). Memory (the integrals of
-    Eq. 12) is explicit: the caller owns it and passes it in; :meth:`law` returns its derivative."""
+    Eq. 12) is explicit: the caller owns it and passes it in; :meth:`law` returns its derivative. The constants'
+    period is 0 here: :class:`~f18_outer_ctrl.core.stepper.OuterStepper` sets its own."""
 
-    def __init__(self, nominal: F18Params, gains: OuterGains = OuterGains(), dt_s: float = 0.0) -> None:
+    def __init__(self, nominal: F18Params, gains: OuterGains = OuterGains()) -> None:
         self.model = DesignModel(nominal)
         self.gains = gains
         g = gains
         self.constants = OuterConstants(self.model.prm, g.k_v0, g.k_v1, g.k_v2, g.k_b0, g.K1, g.K2,
-                                        tuple(float(e) for e in g.eps), bool(g.anti_windup), float(dt_s))
+                                        tuple(float(e) for e in g.eps), bool(g.anti_windup), 0.0)
 
     def law(self, x: FloatArray, ref: Reference, integrals: FloatArray,
             accel_ned: FloatArray | None = None) -> OuterOutput:
         """``integrals`` = (int (X1 - X1r) dt [ft s], int beta dt [rad s]); ``accel_ned`` is the X1'' used in s1
         and f_s (ERRATA E12); ``None`` takes the design model's."""
-        R = np.array([ref.X1r, ref.X1r_d, ref.X1r_dd, ref.X1r_ddd], dtype=float)
-        x = np.asarray(x, dtype=float)
-        use = accel_ned is not None
-        a = np.asarray(accel_ned, dtype=float) if use else np.zeros(3)
-        s1, f_s, integrand, B_s, u_c = np.zeros(4), np.empty(4), np.empty(4), np.empty((4, 4)), np.zeros(4)
-        cond = outer_law(x, R, np.asarray(integrals, dtype=float), a, use, self.constants, s1, f_s, B_s, u_c,
-                         integrand)
-        if not cond < MAX_CONDITION_B_S:
-            raise SingularInputMatrixError(singular_message(cond, x))
-        return OuterOutput(u_c, s1, integrand, float(cond))
+        return outer_output(outer_law, self.constants, x, ref, np.asarray(integrals, dtype=float), accel_ned)

@@ -8,9 +8,8 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from f18_outer_ctrl.core.smc import MAX_CONDITION_B_S, OuterController, OuterOutput, outer_update, singular_message
+from f18_outer_ctrl.core.smc import OuterController, OuterOutput, outer_output, outer_update
 from f18_refgen.core.reference import Reference
-from f18_sim.core.errors import SingularInputMatrixError
 
 FloatArray = NDArray[np.float64]
 
@@ -25,14 +24,6 @@ class OuterStepper:
 
     def update(self, x: FloatArray, ref: Reference | FloatArray, accel_ned: FloatArray | None) -> OuterOutput:
         """The law at state ``x`` and reference ``ref`` (a :class:`Reference`, or its rows (4, 3)), with the
-        measured X1'' ``accel_ned`` (None: the design model's); raises SingularInputMatrixError when B_s cannot be
-        inverted."""
-        R = ref if isinstance(ref, np.ndarray) else np.array([ref.X1r, ref.X1r_d, ref.X1r_dd, ref.X1r_ddd])
-        x = np.asarray(x, dtype=float)
-        use = accel_ned is not None
-        a = np.asarray(accel_ned, dtype=float) if use else np.zeros(3)
-        s1, f_s, integrand, B_s, u_c = np.zeros(4), np.empty(4), np.empty(4), np.empty((4, 4)), np.zeros(4)
-        cond = self._update(x, R, a, use, self.K, self.integrals, s1, f_s, B_s, u_c, integrand)
-        if not cond < MAX_CONDITION_B_S:
-            raise SingularInputMatrixError(singular_message(cond, x))
-        return OuterOutput(u_c, s1, integrand, float(cond))
+        measured X1'' ``accel_ned`` (None: the design model's), and the integrals advanced; raises
+        SingularInputMatrixError when B_s cannot be inverted."""
+        return outer_output(self._update, self.K, x, ref, self.integrals, accel_ned)

@@ -64,15 +64,11 @@ class CommandProfile:
                 raise ScenarioError(out_of_range("maneuver.segments.t_start_s", b.t_start_s,
                                                  f"strictly increasing (> {a.t_start_s})"))
         self.segments = tuple(segments)
-        self._starts = [s.t_start_s for s in self.segments]
+        self._starts = np.array([s.t_start_s for s in self.segments])
 
     def segment_index(self, t_s: float) -> int:
-        """The segment in force at ``t_s`` (right-continuous)."""
-        i = 0
-        for j, t0 in enumerate(self._starts):
-            if t_s >= t0:
-                i = j
-        return i
+        """The segment in force at ``t_s`` (right-continuous; :func:`segment_at`)."""
+        return segment_at(t_s, self._starts)
 
     def value(self, t_s: float, segment: int | None = None) -> tuple[float, float, float]:
         """(V*, chi*, gamma*) at ``t_s``, evaluated on ``segment`` (default: the one in force at t_s). An integrator

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from f18_inner_ctrl.core.inner import (InnerConstants, InnerController, InnerGains, SurfaceLimits, inner_constants,
+from f18_inner_ctrl.core.inner import (InnerController, InnerGains, SurfaceLimits, inner_constants,
                                        limit_command)
 from f18_inner_ctrl.core.stepper import InnerStepper
 from f18_outer_ctrl.core.smc import OuterController, OuterGains, singular_message
@@ -40,7 +40,7 @@ from f18_sim.core.config import Key, keyed
 from f18_sim.core.envelope import Envelope, command_violation, state_violation
 from f18_sim.core.eom import IX, IZ, N_STATES, Plant, PlantOptions
 from f18_sim.core.params import F18Params
-from f18_sim.core.stepper import ACCEL_SOURCES, N_ROW_COLUMNS, PlantStepper, accel_coefficients
+from f18_sim.core.stepper import ACCEL_SOURCES, N_ROW_COLUMNS, PlantStepper
 
 FloatArray = NDArray[np.float64]
 MODES = ("multirate", "continuous")
@@ -241,14 +241,11 @@ def outer_stepper(cfg: ClosedLoopConfig, engine: str = "fast") -> OuterStepper:
     return OuterStepper(OuterController(cfg.nominal_outer, cfg.outer), s.n_outer * s.dt_s, jit_of(engine))
 
 
-def inner_constants_of(cfg: ClosedLoopConfig) -> InnerConstants:
-    s = schedule_of(cfg)
-    return inner_constants(cfg.nominal_inner, cfg.inner, s.n_inner * s.dt_s, s.n_outer * s.dt_s,
-                           cfg.surface_limits, cfg.truth.delta_e_trim_rad)
-
-
 def inner_stepper(cfg: ClosedLoopConfig, engine: str = "fast") -> InnerStepper:
-    return InnerStepper(inner_constants_of(cfg), Plant(cfg.nominal_inner).coefficients, jit_of(engine))
+    s = schedule_of(cfg)
+    return InnerStepper(inner_constants(cfg.nominal_inner, cfg.inner, s.n_inner * s.dt_s, s.n_outer * s.dt_s,
+                                        cfg.surface_limits, cfg.truth.delta_e_trim_rad),
+                        Plant(cfg.nominal_inner).coefficients, jit_of(engine))
 
 
 STEPPERS = {"plant": plant_stepper, "reference": reference_stepper, "outer": outer_stepper, "inner": inner_stepper}
@@ -257,11 +254,9 @@ STEPPERS = {"plant": plant_stepper, "reference": reference_stepper, "outer": out
 def role_stepper(cfg: ClosedLoopConfig, role: str, engine: str = "fast", warm: bool = False) -> Any:
     """The stepper of a node of the graph; ``warm``: call its entry points once first (compile or load them now,
     not in the first step of a run), on a separate stepper, so that nothing of the returned one changes."""
-    if warm:
-        st, x = STEPPERS[role](cfg, engine), plant_stepper(cfg, "reference").x
+    if warm:  # the entry points the node calls, and only those
+        st, x = STEPPERS[role](cfg, engine), Plant(cfg.truth, cfg.plant_options).trim_state()
         if role == "plant":
-            st.advance(np.zeros(3), 0.0)
-            st.accel_at(st.x, np.zeros(3))
             st.first_row(envelope_constants(cfg), -1, np.empty(N_ROW_COLUMNS))
             st.step_rows(np.zeros(3), 0.0, envelope_constants(cfg), -1, np.empty((1, N_ROW_COLUMNS)), 0, 1)
         elif role == "reference":
@@ -293,15 +288,13 @@ def simulate_multirate(cfg: ClosedLoopConfig, engine: str = "fast") -> RunResult
     :func:`f18_sil.core.loop.run_loop`, compiled (``fast``) or as written (``reference``)."""
     run = jit_of(engine)(run_loop)
     sched = schedule_of(cfg)
-    plant = Plant(cfg.truth, cfg.plant_options)
-    refgen = ReferenceGenerator(cfg.profile, cfg.ref_lambdas_per_s)
-    x0 = plant.trim_state()
-    ko = OuterController(cfg.nominal_outer, cfg.outer, sched.n_outer * sched.dt_s).constants
+    # the constants and initial states of the nodes' own steppers (their step functions are not called here)
+    plant, ref = plant_stepper(cfg, "reference"), reference_stepper(cfg, "reference")
+    outer, inner = outer_stepper(cfg, "reference"), inner_stepper(cfg, "reference")
     out = Series.empty(sched.n_steps + 1)
     fail = np.full(N_STATES, np.nan)
-    end, rows, cond, code = run(x0.copy(), plant.coefficients, accel_coefficients(plant, cfg.accel_source),
-                                cfg.accel_source != "design", refgen.initial_state(x0[IX:IZ + 1]), refgen.segs,
-                                refgen.lam, ko, inner_constants_of(cfg), Plant(cfg.nominal_inner).coefficients,
+    end, rows, cond, code = run(plant.x.copy(), plant.plant.coefficients, plant.c_accel, cfg.accel_source != "design",
+                                ref.r, ref.gen.segs, ref.gen.lam, outer.K, inner.K, inner.c_nominal,
                                 envelope_constants(cfg), sched, out, fail)
     reason, t_fail = "completed", rows * sched.dt_s
     if end == BAD_STATE:

@@ -33,7 +33,7 @@ from f18_sim.core import atmosphere, envelope, eom, saturation, stepper
 SOURCES = (
     (saturation, ("sat",)),
     (atmosphere, ("isa", "isa_density")),
-    (eom, ("euler_angles", "density_ratio", "forces", "rates_rhs", "rhs")),
+    (eom, ("euler_angles", "density_ratio", "forces", "rates_rhs", "rhs", "velocity_jacobian_times")),
     (envelope, ("state_violation", "command_violation")),
     (stepper, ("rk4_plant", "accel_ned", "state_row", "plant_rows")),
     (reference, ("reference_derivative", "segment_at", "reference_step", "reference_outputs", "reference_rows")),

@@ -72,7 +72,7 @@ def run_loop(x, c_truth: tuple, c_accel: tuple, use_meas: bool, r, segs, lam, KO
         if outer_fires(sched, k):
             if use_meas:  # the accelerometer sees the deflections applied over the last plant step
                 accel_ned(x, applied, c_accel, a_meas)
-            cond = outer_update(x, R, a_meas, use_meas, KO, integrals, s1, f_s, B_s, u_c, integrand)
+            cond = outer_update(x, R, integrals, a_meas, use_meas, KO, s1, f_s, B_s, u_c, integrand)
             if not cond < MAX_CONDITION_B_S:
                 fail[:N_STATES] = x
                 return SINGULAR_B_S, k, cond, 0

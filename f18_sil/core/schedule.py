@@ -58,19 +58,6 @@ class Schedule(NamedTuple):
                 f"{ns}/omega_v_cmd": n // self.n_outer + 1, f"{ns}/thrust_rate_cmd": n // self.n_outer + 1,
                 f"{ns}/run_status": 2, f"{ns}/ready": 3}
 
-    def commands_in_force(self, stamps_ns: np.ndarray, values: np.ndarray, ks: np.ndarray, dt_ns: int
-                          ) -> np.ndarray:
-        """The commands acting at each plant step of ``ks``: the latest of ``values`` (rows, sorted by their stamps
-        ``stamps_ns``) stamped at or before step k - delay (trim, zeros, before the first), as the plant applies
-        them."""
-        idx = np.searchsorted(np.asarray(stamps_ns, dtype=np.int64), (np.asarray(ks, dtype=np.int64) - self.delay)
-                              * int(dt_ns), side="right") - 1
-        vals = np.asarray(values, dtype=float).reshape(len(stamps_ns), -1)
-        out = np.zeros((len(ks), vals.shape[1]))
-        ok = idx >= 0
-        out[ok] = vals[idx[ok]]
-        return out
-
 
 # -- plain functions: both engines and the nodes run these ---------------------------------------------------------
 
@@ -102,6 +89,20 @@ def delay_line(s: Schedule, k: int, held_delta, held_thrust, delta, thrust_rate:
         for i in range(3):
             applied[i] = held_delta[jo, i]
         applied[3] = held_thrust[jo]
+
+
+def commands_in_force(delay: int, stamps_ns: np.ndarray, values: np.ndarray, ks: np.ndarray, dt_ns: int
+                      ) -> np.ndarray:
+    """The commands acting at each plant step of ``ks`` with a command delay of ``delay`` steps: the latest of
+    ``values`` (rows, sorted by their stamps ``stamps_ns``) stamped at or before step k - delay (trim, zeros, before
+    the first), as the plant applies them (the bag reader's view of :func:`delay_line`)."""
+    idx = np.searchsorted(np.asarray(stamps_ns, dtype=np.int64), (np.asarray(ks, dtype=np.int64) - delay)
+                          * int(dt_ns), side="right") - 1
+    vals = np.asarray(values, dtype=float).reshape(len(stamps_ns), -1)
+    out = np.zeros((len(ks), vals.shape[1]))
+    ok = idx >= 0
+    out[ok] = vals[idx[ok]]
+    return out
 
 
 def run_length(s: Schedule, k: int) -> int:

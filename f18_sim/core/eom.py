@@ -215,6 +215,8 @@ def velocity_jacobian_times(x: FloatArray | list[float], Vd: float, chid: float,
     """d/dt of Eq. (1): J1(X2) X2_dot."""
     V, chi, gamma = x[IV], x[ICHI], x[IGAMMA]
     sc, cc, sg, cg = math.sin(chi), math.cos(chi), math.sin(gamma), math.cos(gamma)
-    return np.array([Vd * cc * cg - V * sc * cg * chid - V * cc * sg * gamd,
-                     Vd * sc * cg + V * cc * cg * chid - V * sc * sg * gamd,
-                     -Vd * sg - V * cg * gamd])
+    out = np.empty(3)  # filled element by element: compiled, a list literal would cost two allocations
+    out[0] = Vd * cc * cg - V * sc * cg * chid - V * cc * sg * gamd
+    out[1] = Vd * sc * cg + V * cc * cg * chid - V * sc * sg * gamd
+    out[2] = -Vd * sg - V * cg * gamd
+    return out

@@ -14,7 +14,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from f18_sim.core.envelope import command_violation, state_violation
-from f18_sim.core.eom import ICHI, IGAMMA, IV, N_STATES, Plant, PlantOptions, plant_coefficients, rhs
+from f18_sim.core.eom import (ICHI, IGAMMA, IV, N_STATES, Plant, PlantOptions, plant_coefficients, rhs,
+                              velocity_jacobian_times)
 
 FloatArray = NDArray[np.float64]
 ACCEL_SOURCES = ("design", "measured", "measured_no_surface")
@@ -44,12 +45,9 @@ def accel_ned(x, delta, c: tuple, out) -> None:  # type: ignore[no-untyped-def]
     """The inertial acceleration X1'' = J1(X2) X2' [ft/s^2] at the deflections ``delta`` (T' = 0) into ``out``: what
     the outer loop's s1 uses (ERRATA E12), on the airframe of the coefficient tuple ``c``."""
     d = rhs(x, delta[0], delta[1], delta[2], 0.0, c)
-    Vd, chid, gamd = d[IV], d[ICHI], d[IGAMMA]
-    V, sc, cc = x[IV], math.sin(x[ICHI]), math.cos(x[ICHI])
-    sg, cg = math.sin(x[IGAMMA]), math.cos(x[IGAMMA])
-    out[0] = Vd * cc * cg - V * sc * cg * chid - V * cc * sg * gamd
-    out[1] = Vd * sc * cg + V * cc * cg * chid - V * sc * sg * gamd
-    out[2] = -Vd * sg - V * cg * gamd
+    a = velocity_jacobian_times(x, d[IV], d[ICHI], d[IGAMMA])
+    for i in range(3):
+        out[i] = a[i]
 
 
 def state_row(x, k: int, dt: float, delta, c_accel: tuple, use_accel: bool, env: tuple, inject_nan_k: int,  # type: ignore[no-untyped-def]
