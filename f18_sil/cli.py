@@ -147,21 +147,38 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         if bad:
             raise ScenarioError(f"--coefficients {bad} are not coefficient names; allowed: "
                                 f"{list(sc.AERO_COEFFICIENTS)}")
+        if args.node and not args.launch:
+            raise ScenarioError("--node needs --launch (the in-process campaign runs our laws; a node of yours runs "
+                                "in the graph)")
+        if args.launch:
+            from f18_sil.ros.graph_campaign import check_node_specs
+
+            check_node_specs(args.node)
     except F18SilError as exc:
         print(f"f18-sil campaign: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
-    with _bar(spec.runs, "campaign", "runs", args) as bar:
-        res = run_campaign(scen.config, scen.resolved["maneuver"]["type"] == "turn", spec,
-                           tuple(scen.resolved["uncertainty"]["coefficients"]), lambda done, _total: bar.update(done))
-    s = res["summary"]
+    is_turn = scen.resolved["maneuver"]["type"] == "turn"
+    names = tuple(scen.resolved["uncertainty"]["coefficients"])
     try:
         with out_dir as tmp:
+            with _bar(spec.runs, "campaign", "runs", args) as bar:
+                if args.launch:  # every run a launch of its own, its bag kept in DIR/bags
+                    from f18_sil.ros.graph_campaign import run_graph_campaign
+
+                    res = run_graph_campaign(args.scenario, args.set, args.node, is_turn, spec, names, tmp / "bags",
+                                             scen.config.duration_s, lambda done, _total: bar.update(done))
+                else:
+                    res = run_campaign(scen.config, is_turn, spec, names, lambda done, _total: bar.update(done))
+            s = res["summary"]
             (tmp / "scenario.resolved.yaml").write_text(yaml.safe_dump(scen.resolved, sort_keys=False))
             (tmp / "campaign.csv").write_text(_campaign_csv(res["runs"], s["coefficients"]))
             (tmp / "summary.json").write_text(json.dumps(s, indent=2))
     except OSError as exc:
         return _write_failed("campaign", out_dir, exc)
+    except F18SilError as exc:  # a launch of the campaign left no readable bag: nothing is written
+        print(f"f18-sil campaign: {exc}; nothing was written to {str(out_dir.path)!r}", file=sys.stderr)
+        return EXIT_ABORTED
     print(f"{scen.name}: campaign of {s['runs']} runs, seed {s['seed']}")
     print(summary_table(s))
     print(f"results in {out_dir.path}")
@@ -224,6 +241,11 @@ def build_parser() -> argparse.ArgumentParser:
     ca.add_argument("--out", required=True, help="output folder: campaign.csv, summary.json (a new or empty one)")
     ca.add_argument("--overwrite", action="store_true", help="replace --out if it holds a previous result")
     ca.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    ca.add_argument("--launch", action="store_true",
+                    help="run each draw through the ROS 2 graph (f18-sil launch, recorded: DIR/bags/), --workers "
+                         "at a time (default 1); with our nodes the results are the in-process ones, bit for bit")
+    ca.add_argument("--node", action="append", default=[], metavar="ROLE=PKG.MODULE:FUNCTION",
+                    help="with --launch: ROLE run by your node in every run (docs/NODE_CONTRACT.md)")
     ca.set_defaults(func=cmd_campaign)
 
     la = sub.add_parser("launch", help="run a scenario through the ROS 2 graph (one process per node), record it")
@@ -253,6 +275,12 @@ def build_parser() -> argparse.ArgumentParser:
                     help="serve every topic live to Foxglove over its WebSocket protocol on 127.0.0.1:PORT (default "
                          "8765), from the recorder; with --real-time to watch at flight speed")
     la.add_argument("--quiet", action="store_true", help="no progress bar (simulated time) on stderr")
+    la.add_argument("--node", action="append", default=[], metavar="ROLE=PKG.MODULE:FUNCTION",
+                    help="run ROLE (reference, outer or inner) with your node: a Python entry point, started as "
+                         "ros2 run starts a console script (docs/NODE_CONTRACT.md)")
+    la.add_argument("--external", action="append", default=[], metavar="ROLE",
+                    help="do not start ROLE: wait for the node you start yourself, on the domain and with the "
+                         "parameters file the launcher prints")
     la.set_defaults(func=_cmd_launch)
 
     me = sub.add_parser("metrics", help="metrics of a recorded run, from the bag alone")

@@ -73,7 +73,24 @@ def load_run(arg: str, field: str = "RUN") -> Run:
     s = c.series
     series = {"t_s": np.asarray(s["t_s"]), "x": np.asarray(s["x"]), "X1r_ft": np.asarray(s["X1r_ft"]),
               "delta_rad": np.asarray(s["delta_rad"])}
-    return Run(c.path.parent.name, p, "bag", c.scenario or {}, bag_metrics(c), series, c.end_state, c.reason)
+    scenario = dict(c.scenario or {})
+    swapped = _swapped_nodes(c.metadata)
+    if swapped:  # a role run by a user's node is a change like a key's (launch --node/--external)
+        scenario["nodes"] = swapped
+    return Run(c.path.parent.name, p, "bag", scenario, bag_metrics(c), series, c.end_state, c.reason)
+
+
+def _swapped_nodes(metadata: dict[str, dict[str, str]]) -> dict[str, str]:
+    """The roles of a bag's run that were not ours (the run record's ``nodes_json``), role -> what ran it."""
+    from f18_sil.bag import RUN_RECORD
+
+    try:
+        nodes = json.loads(metadata.get(RUN_RECORD, {}).get("nodes_json", "{}"))
+    except ValueError:
+        return {}
+    if not isinstance(nodes, dict):
+        return {}
+    return {str(r): str(v) for r, v in nodes.items() if v != f"f18-{r}"}
 
 
 def _load_simulate(p: Path, field: str) -> Run:

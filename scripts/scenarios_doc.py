@@ -59,7 +59,7 @@ def _value(v: object) -> str:
     if isinstance(v, float):
         return f"{v:.6g}"
     if isinstance(v, list):
-        return ", ".join(str(x) for x in v)
+        return ", ".join(str(x) for x in v) if v else "[]"
     return str(v) if v != "" else "(empty)"
 
 
@@ -73,7 +73,8 @@ def render() -> str:
             kind = {"number": k.range_text() if k.has_range else "number",
                     "integer": f"integer in {k.range_text()}" if k.has_range else "integer",
                     "choice": ", ".join(f"`{c}`" for c in k.choices), "bool": "bool", "text": "text",
-                    "names": "list of names", "segments": "list of mappings"}[k.kind]
+                    "names": "list of names", "segments": "list of mappings",
+                    "numbers": "list of numbers" + (f", each in {k.range_text()}" if k.has_range else "")}[k.kind]
             rows.append(f"| `{name}` | {kind} | {k.unit} | `{_value(k.default)}` | {k.doc} |")
     return INTRO + "\n" + "\n".join(rows) + "\n" + OUTRO
 

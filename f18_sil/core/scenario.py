@@ -92,6 +92,8 @@ UNCERTAINTY_KEYS = (
         hi=10.0),
     Key("coefficients", "names", DEFAULT_UNCERTAIN, "the design model's wrong coefficients (F18Params field "
         "names)"),
+    Key("factors", "numbers", [], "per-coefficient factors of the design model, one per uncertainty.coefficients "
+        "entry, in its order (empty: factor for each; a campaign run's draw, f18-sil campaign)", "", lo=0.0, hi=10.0),
     Key("inner_factor", "number", 1.0, "the inner loop's nominal B_omega* = inner_factor x the listed", "", lo=0.0,
         hi=10.0),
     Key("inner_coefficients", "names", ["l_delta_a", "l_delta_r", "m_delta_e", "n_delta_a", "n_delta_r"],
@@ -163,13 +165,16 @@ def _validate(doc: Any, schema: dict[str, Any], path: str) -> None:
             raise ScenarioError(out_of_range(where, _short(v), key.allowed()))
         elif key.kind == "text" and len(v) > MAX_TEXT_CHARS:
             raise ScenarioError(out_of_range(where, _short(v), f"at most {MAX_TEXT_CHARS} characters"))
-        elif key.kind in ("names", "segments"):
+        elif key.kind in ("names", "numbers", "segments"):
             if not isinstance(v, list):
                 raise ScenarioError(out_of_range(where, _short(v), "a list"))
             if len(v) > MAX_LIST_ITEMS:
                 raise ScenarioError(out_of_range(where, f"a list of {len(v)} items", f"at most {MAX_LIST_ITEMS}"))
             if key.kind == "names" and not all(isinstance(item, str) for item in v):
                 raise ScenarioError(out_of_range(where, _short(v), "a list of names (strings)"))
+            if key.kind == "numbers":
+                for i, item in enumerate(v):
+                    _number(f"{where}[{i}]", item, key)
         if where == "name" and not NAME_PATTERN.fullmatch(v):
             raise ScenarioError(out_of_range(where, _short(v), NAME_ALLOWED))
 
@@ -337,7 +342,13 @@ def build(doc: dict[str, Any], truth: F18Params | None = None) -> Scenario:
             bad = [c for c in u[k] if c not in AERO_COEFFICIENTS]
             if bad:
                 raise ScenarioError(out_of_range(f"uncertainty.{k}", bad, f"names from {list(AERO_COEFFICIENTS)}"))
-        nominal_outer = truth.scaled(float(u["factor"]), u["coefficients"])
+        if u["factors"]:  # one factor per coefficient (a campaign run's draw)
+            if len(u["factors"]) != len(u["coefficients"]):
+                raise ScenarioError(out_of_range("uncertainty.factors", f"{len(u['factors'])} factors",
+                                                 f"one per uncertainty.coefficients entry ({len(u['coefficients'])})"))
+            nominal_outer = truth.scaled_each({c: float(f) for c, f in zip(u["coefficients"], u["factors"])})
+        else:
+            nominal_outer = truth.scaled(float(u["factor"]), u["coefficients"])
         nominal_inner = truth.scaled(float(u["inner_factor"]), u["inner_coefficients"])
         o, i = r["outer"], r["inner"]
         outer = OuterGains(k_v0=float(o["k_v0"]), k_v1=float(o["k_v1"]), k_v2=float(o["k_v2"]),

@@ -35,9 +35,39 @@ def recorder_main() -> int:
     return _node("recorder")
 
 
-if __name__ == "__main__":  # python -m f18_sil.ros.entry {composed,group} ...: the launcher's other processes
+def user_main(argv: list[str]) -> int:
+    """``python -m f18_sil.ros.entry user ROLE PKG.MODULE:FUNCTION --ros-args ...``: a user's node for ROLE
+    (``f18-sil launch --node ROLE=...``), called as a console script is: no arguments, ``sys.argv`` holding
+    the entry point's name and the ``--ros-args``; its return value is the exit status. Exit 2 if it cannot be
+    imported or is not callable (the launcher then reports a node that refused to start)."""
+    import importlib
+    import sys
+    import traceback
+
+    if len(argv) < 2:
+        print("usage: python -m f18_sil.ros.entry user ROLE PKG.MODULE:FUNCTION [--ros-args ...]", file=sys.stderr)
+        return 2
+    role, spec = argv[0], argv[1]
+    module, _, name = spec.partition(":")
+    try:
+        fn = getattr(importlib.import_module(module), name, None)
+    except Exception:  # noqa: BLE001 - the user's module: any import error is a start-up refusal, with its traceback
+        traceback.print_exc()
+        print(f"f18-sil: --node {role}={spec}: {module} cannot be imported", file=sys.stderr)
+        return 2
+    if not callable(fn):
+        print(f"f18-sil: --node {role}={spec}: {module} has no callable {name!r}", file=sys.stderr)
+        return 2
+    sys.argv = [spec, *argv[2:]]
+    rc = fn()
+    return rc if isinstance(rc, int) else 0
+
+
+if __name__ == "__main__":  # python -m f18_sil.ros.entry {composed,group,user} ...: the launcher's other processes
     import sys
 
+    if len(sys.argv) >= 2 and sys.argv[1] == "user":  # the user's code handles its own signals
+        sys.exit(user_main(sys.argv[2:]))
     STOP.install()
     from f18_sil.ros import run as _run
 

@@ -44,6 +44,15 @@ class FaultProxy(Node):
         typ, qos, _, _, _ = itf.TOPICS[topic]
         self.topic, self.fault, self.onset, self.dt_ns, self.param = topic, fault, onset_step, dt_ns, param
         self.pub = itf.BlockingPublisher(self.create_publisher(typ, topic, qos))
+        # the relay takes over the topic from its publisher (now on <topic>_raw): announced as that role, so that
+        # the readers accept it (f18_sil.ros.identity)
+        import json
+
+        from f18_sil.ros import identity
+
+        self._ready_pub = self.create_publisher(itf.TOPICS["ready"][0], "ready", itf.STATUS_QOS)
+        self._ready_pub.publish(itf.TOPICS["ready"][0](data=json.dumps(identity.announcement(
+            itf.TOPICS[topic][2], self, [self.pub]))))
         self.create_subscription(typ, f"{topic}_raw", self._on_raw, qos, raw=True)
         self.dropped: list[int] = []
         self.passed = 0

@@ -53,6 +53,10 @@ LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1, reliability=R
 #: Run status: RELIABLE and TRANSIENT_LOCAL so that a recorder or launcher that matches late still sees the end state.
 STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: The plant's count of a foreign publisher's messages on a loop topic (f18_sil.ros.identity): BEST_EFFORT, so that
+#: this reader never holds a RELIABLE writer's history (it is emptied twice a second).
+SENTINEL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
+                          durability=DurabilityPolicy.VOLATILE)
 #: A message published once for the whole run (the reference path): latched, so that a tool that joins late has it.
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -92,12 +96,16 @@ TOPICS: dict[str, tuple[type, QoSProfile, str, str, str]] = {
     "surface_cmd": (JointState, LOCKSTEP_QOS, "inner", "inner",
                     "deflections from trim [rad]: aileron, rudder, stabilator"),
     "run_status": (String, STATUS_QOS, "plant", "event", "JSON end state: RUNNING, COMPLETED, ABORTED"),
-    "ready": (String, STATUS_QOS, "every node", "event", "JSON {role}: the node's subscriptions are all matched"),
+    "ready": (String, STATUS_QOS, "every node", "event",
+              "JSON {role, publishers: {topic: GID}}: the node's endpoints are all matched; its publishers, the only "
+              "ones its readers accept (f18_sil.ros.identity)"),
 }
 
 #: what each node reads (its lockstep inputs and the events it waits on); what it writes is in TOPICS
-SUBSCRIBES = {"plant": ("surface_cmd", "thrust_rate_cmd", "ready"), "reference": ("/clock", "odom", "run_status"),
-              "outer": ("outer_state", "reference", "run_status"), "inner": ("state", "omega_v_cmd", "run_status"),
+SUBSCRIBES = {"plant": ("surface_cmd", "thrust_rate_cmd", "ready"),
+              "reference": ("/clock", "odom", "run_status", "ready"),
+              "outer": ("outer_state", "reference", "run_status", "ready"),
+              "inner": ("state", "omega_v_cmd", "run_status", "ready"),
               "recorder": tuple(TOPICS)}
 
 #: the columns of each array topic, with their SI units (f18_sil.core.wire_units: the conversion at the boundary)

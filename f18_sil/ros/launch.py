@@ -53,7 +53,7 @@ class RunSetup:
 
 def prepare_run(scen: sc.Scenario, bag_root: Path, run_id: str | None = None, compression: str = "none",
                 engine: str = "fast", node_params: dict[str, Any] | None = None,
-                foxglove_port: int | None = None) -> RunSetup:
+                foxglove_port: int | None = None, nodes: dict[str, str] | None = None) -> RunSetup:
     from f18_sil.core.safe_io import OutputError
     from f18_sil.ros.rosparams import write_params_file
     from f18_sil.core.closed_loop import schedule_of
@@ -84,6 +84,10 @@ def prepare_run(scen: sc.Scenario, bag_root: Path, run_id: str | None = None, co
             # the recorder refuses to start below 1 MB free per simulated second (docs/PERFORMANCE.md: bag sizes)
             "expected_bag_bytes": int(cfg.duration_s * 1.0e6),
             "foxglove_port": foxglove_port,  # the recorder serves the live view (f18_sil.ros.liveview); None: off
+            "verify_publishers": True,  # the recorder records only the publishers announced in this run
+            # what runs each role (f18-<role>, a user's PKG.MODULE:FUNCTION, or "external"): in the bag's record
+            "nodes": nodes or {r: f"f18-{r}" for r in ROLES if r != "recorder"},
+            "start_timeout_s": float((node_params or {}).get("start_timeout_s", 60.0)),
         }
         mf.write_text(yaml.safe_dump(manifest, sort_keys=False))
     except OSError as exc:  # a full disk: what this call created is removed again, nothing is left half-written
@@ -148,19 +152,88 @@ def parse_group(text: str | None) -> tuple[str, ...]:
     return tuple(r for r in GROUPABLE if r in roles)
 
 
+SWAPPABLE = ("reference", "outer", "inner")  # the plant owns time and the record; the recorder is the record
+
+
+@dataclass(frozen=True)
+class Swaps:
+    """Roles run by the user's code: ``nodes`` role -> ``PKG.MODULE:FUNCTION`` (started by the launcher, as ``ros2 run``
+    would start a console script), ``external`` the roles the user starts (the launcher waits for them)."""
+
+    nodes: dict[str, str] = field(default_factory=dict)
+    external: tuple[str, ...] = ()
+
+    def implementation(self, role: str) -> str:
+        """What runs ``role`` in this launch, as the run's record says it."""
+        return self.nodes.get(role) or ("external" if role in self.external else f"f18-{role}")
+
+
+def parse_swaps(node_specs: list[str], external: list[str], cwd: str | None = None) -> Swaps:
+    """``--node ROLE=PKG.MODULE:FUNCTION`` and ``--external ROLE``, checked before anything starts: the role, each
+    once, and the module findable from the launcher's working directory (the node's Python starts there)."""
+    import importlib.util
+    import re
+
+    ident = r"[A-Za-z_][A-Za-z0-9_]*"
+    nodes: dict[str, str] = {}
+    for item in node_specs:
+        role, eq, spec = item.partition("=")
+        if role not in SWAPPABLE or not eq:
+            raise sc.ScenarioError(f"--node {item[:80]!r}: expected ROLE=PKG.MODULE:FUNCTION with ROLE one of "
+                                   f"{list(SWAPPABLE)}")
+        if not re.fullmatch(rf"{ident}(\.{ident})*:{ident}", spec):
+            raise sc.ScenarioError(f"--node {item[:80]!r}: {spec[:60]!r} is not PKG.MODULE:FUNCTION (dotted Python "
+                                   "names, e.g. examples.ndi_inner:main)")
+        if role in nodes:
+            raise sc.ScenarioError(f"--node {role}=...: given twice")
+        module = spec.split(":")[0]
+        where = cwd or os.getcwd()
+        sys.path.insert(0, where)
+        try:
+            found = importlib.util.find_spec(module)
+        except (ImportError, ValueError):
+            found = None
+        finally:
+            sys.path.remove(where)
+        if found is None:
+            raise sc.ScenarioError(f"--node {role}={spec}: module {module!r} not found (looked in the working "
+                                   f"directory {where}, PYTHONPATH and the installed packages)")
+        nodes[role] = spec
+    ext: list[str] = []
+    for role in external:
+        if role not in SWAPPABLE:
+            raise sc.ScenarioError(f"--external {role[:40]!r} is out of range; allowed: one of {list(SWAPPABLE)}")
+        if role in nodes or role in ext:
+            raise sc.ScenarioError(f"--external {role}: that role is given twice (--node or --external)")
+        ext.append(role)
+    return Swaps(nodes, tuple(ext))
+
+
 def node_command(role: str, setup: RunSetup, namespace: str = "/f18", real_time_factor: float = 0.0,
-                 group: tuple[str, ...] = ()) -> list[str]:
+                 group: tuple[str, ...] = (), user: str = "") -> list[str]:
     """The command line of one node's process, as ``ros2 run`` would start it; with ``group``, the one process of
-    those controller nodes (``python -m f18_sil.ros.entry group ROLES``)."""
-    cmd = [sys.executable, "-m", "f18_sil.ros.entry", "group", ",".join(group)] if group else _script(f"f18-{role}")
+    those controller nodes (``python -m f18_sil.ros.entry group ROLES``); with ``user``, the user's entry point
+    PKG.MODULE:FUNCTION (``python -m f18_sil.ros.entry user ROLE SPEC``)."""
+    if user:
+        cmd = [sys.executable, "-m", "f18_sil.ros.entry", "user", role, user]
+    elif group:
+        cmd = [sys.executable, "-m", "f18_sil.ros.entry", "group", ",".join(group)]
+    else:
+        cmd = _script(f"f18-{role}")
     if role == "recorder":
         cmd += ["--manifest", str(setup.manifest_file)]
-    cmd += ["--ros-args", "-r", f"__ns:={namespace}", "--params-file", str(setup.params_file)]
-    if role != "plant":
-        cmd += ["-p", "use_sim_time:=true"]
-    elif real_time_factor:
-        cmd += ["-p", f"real_time_factor:={float(real_time_factor)}"]
+    cmd += ros_args(setup, role, namespace, real_time_factor)
     return cmd
+
+
+def ros_args(setup: RunSetup, role: str, namespace: str = "/f18", real_time_factor: float = 0.0) -> list[str]:
+    """The ``--ros-args`` every node of the run gets: the namespace, the run's parameters file, sim time."""
+    args = ["--ros-args", "-r", f"__ns:={namespace}", "--params-file", str(setup.params_file)]
+    if role != "plant":
+        args += ["-p", "use_sim_time:=true"]
+    elif real_time_factor:
+        args += ["-p", f"real_time_factor:={float(real_time_factor)}"]
+    return args
 
 
 def _die_with_parent() -> None:
@@ -286,10 +359,12 @@ def stop_all(procs: list[subprocess.Popen], budget_s: float = 3.0,
 
 
 def watch(procs: dict[str, subprocess.Popen], names: dict[str, str], deadline: float, intr: Interrupts,
-          plant_role: str = "plant", on_poll: Callable[[], None] | None = None) -> tuple[str, float | None, bool]:
+          plant_role: str = "plant", on_poll: Callable[[], None] | None = None,
+          may_exit: tuple[str, ...] = ()) -> tuple[str, float | None, bool]:
     """Watch the children until the plant ends the run or a fault needs the launcher to end it: (fault, time of
     the fault, refused). A death is seen within POLL_S; a node stopped by a signal within STOPPED_S. ``on_poll``
-    runs at every look (the progress bar)."""
+    runs at every look (the progress bar). The roles in ``may_exit`` (a user's nodes) may end with exit status 0
+    on their own (at the run's end state, say): if the run still needed them, the plant's watchdog ends it."""
     stopped_since: dict[str, float] = {}
     unique = {}
     for role, p in procs.items():
@@ -304,7 +379,7 @@ def watch(procs: dict[str, subprocess.Popen], names: dict[str, str], deadline: f
             if rc is not None:
                 if role == plant_role and rc in (0, 3):
                     return "", None, False  # the plant ended the run itself, on the record
-                if role == "recorder" and rc == 0:
+                if (role == "recorder" or role in may_exit) and rc == 0:
                     continue  # the recorder closed a complete record (it may finish before the plant exits)
                 if rc == 2:  # a node that refused its parameters or could not start recording
                     return f"node {name} refused to start ({describe_exit(rc)})", now, True
@@ -350,8 +425,9 @@ class RunProgress:
 def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir: Path,
                      real_time_factor: float = 0.0, rt_priority: int = 0,
                      group: tuple[str, ...] = (), intr: Interrupts | None = None,
-                     progress: RunProgress | None = None) -> Ending:
-    """Start the five processes (the roles in ``group`` share one), watch them, end the run in order."""
+                     progress: RunProgress | None = None, swaps: Swaps = Swaps()) -> Ending:
+    """Start the five processes (the roles in ``group`` share one; a role of ``swaps.nodes`` runs the user's entry
+    point, one of ``swaps.external`` is not started: the user starts it), watch them, end the run in order."""
     env = dict(child_env(domain_id), F18_ABORT_FILE=str(setup.work_dir / "abort_reason"),
                F18_PROGRESS_FILE=str(setup.work_dir / "progress"))
     intr = intr or Interrupts()
@@ -363,6 +439,8 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
         for role in ROLES:
             if intr.signal is not None:
                 break
+            if role in swaps.external:
+                continue
             if role in group and group[0] in procs:
                 procs[role] = procs[group[0]]  # the group's process, started with its first role (same order)
                 names[role] = names[group[0]]
@@ -374,15 +452,17 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
             # recorder stays time-shared (KEEP_ALL buffers it)
             prio = rt_priority if real_time_factor and role != "recorder" else 0
             procs[role] = subprocess.Popen(node_command(role, setup, real_time_factor=real_time_factor,
-                                                        group=group if role in group else ()),
+                                                        group=group if role in group else (),
+                                                        user=swaps.nodes.get(role, "")),
                                            env=dict(env, F18_RT_PRIORITY=str(prio)), stdout=logs[name],
                                            stderr=subprocess.STDOUT, start_new_session=True,
                                            preexec_fn=_die_with_parent)
-        if len(procs) < len(ROLES):  # interrupted while starting
+        if len(procs) < len(ROLES) - len(swaps.external):  # interrupted while starting
             fault, t_fault, refused = intr.reason, time.monotonic(), False
         else:
             fault, t_fault, refused = watch(procs, names, time.monotonic() + timeout_s, intr,
-                                            on_poll=progress.poll if progress else None)
+                                            on_poll=progress.poll if progress else None,
+                                            may_exit=tuple(swaps.nodes))
         unique = list({p.pid: p for p in procs.values()}.values())
         exited: dict[int, float] = {}
         if fault:
@@ -439,7 +519,7 @@ def _check_bag_root(text: str) -> tuple[Path, Path]:
     return p, writable_ancestor(p, f"--bag-dir = {text!r}")
 
 
-def _check_launch_args(args: Any) -> tuple[sc.Scenario, tuple[str, ...], dict[str, Any], Path]:
+def _check_launch_args(args: Any) -> tuple[sc.Scenario, tuple[str, ...], dict[str, Any], Path, Swaps]:
     """Everything a launch needs, checked before anything starts or is written; F18SilError names the field."""
     from f18_sil.core.preflight import check_reference
 
@@ -452,6 +532,14 @@ def _check_launch_args(args: Any) -> tuple[sc.Scenario, tuple[str, ...], dict[st
     if group and args.composed:
         raise sc.ScenarioError("--group and --composed exclude each other (--composed puts every node in one "
                                "process)")
+    swaps = parse_swaps(getattr(args, "node", None) or [], getattr(args, "external", None) or [])
+    swapped = (*swaps.nodes, *swaps.external)
+    if swapped and args.composed:
+        raise sc.ScenarioError(f"--node/--external ({', '.join(swapped)}) and --composed exclude each other "
+                               "(--composed runs our nodes in one process; a user's node runs in its own)")
+    if set(swapped) & set(group):
+        raise sc.ScenarioError(f"--group = {','.join(group)} holds {', '.join(sorted(set(swapped) & set(group)))}, "
+                               "which --node/--external give to the user's node")
     if not 0 <= args.rt_priority <= 99:
         raise sc.ScenarioError(f"--rt-priority = {args.rt_priority} is out of range; allowed: 0 (off) .. 99")
     if args.real_time is not None and not (math.isfinite(args.real_time) and 0.0 < args.real_time <= 100.0):
@@ -473,7 +561,37 @@ def _check_launch_args(args: Any) -> tuple[sc.Scenario, tuple[str, ...], dict[st
     if free < need:
         raise sc.ScenarioError(f"--bag-dir {args.bag_dir}: {free / 1e6:.0f} MB free; the run needs about "
                                f"{need / 1e6:.0f} MB (1 MB per simulated second)")
-    return scen, group, node_params, bag_root
+    return scen, group, node_params, bag_root, swaps
+
+
+def external_instructions(role: str, setup: RunSetup, domain: int) -> str:
+    """What the user needs to start an external node in this run: the domain, the namespace, the parameters file;
+    docs/NODE_CONTRACT.md says what the node must do."""
+    import shlex
+
+    start = int(setup.manifest.get("start_timeout_s", 60))
+    return (f"external {role}: the launcher waits for your node (docs/NODE_CONTRACT.md); start it on this run's "
+            f"domain with its parameters:\n  ROS_DOMAIN_ID={domain} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST <your "
+            f"node> {shlex.join(ros_args(setup, role))}\n  (the run ends ABORTED if it has not said ready within "
+            f"start_timeout_s = {start} s; --node-param start_timeout_s=S gives more)")
+
+
+def parse_external_instructions(line: str) -> tuple[dict[str, str], list[str]] | None:
+    """The environment and the ``--ros-args`` of an external node from the command line that
+    :func:`external_instructions` prints, or None if ``line`` is not that line (for scripts and tests that start
+    the external node themselves)."""
+    import shlex
+
+    if "<your node>" not in line:
+        return None
+    try:
+        words = shlex.split(line.strip())
+    except ValueError:
+        return None
+    if "<your" not in words or "--ros-args" not in words:
+        return None
+    env = dict(w.split("=", 1) for w in words[:words.index("<your")] if "=" in w)
+    return env, words[words.index("--ros-args"):]
 
 
 def _run_composed_process(setup: RunSetup, domain: int, args: Any, rt_priority: int, intr: Interrupts,
@@ -532,7 +650,7 @@ def cmd_launch(args: Any) -> int:
     from f18_sil.core.errors import F18SilError
 
     try:
-        scen, group, node_params, bag_root = _check_launch_args(args)
+        scen, group, node_params, bag_root, swaps = _check_launch_args(args)
     except F18SilError as exc:
         print(f"f18-sil launch: {exc}", file=sys.stderr)
         return 2
@@ -558,10 +676,16 @@ def cmd_launch(args: Any) -> int:
         try:
             with domain_lease(args.domain_id) as domain:
                 setup = prepare_run(scen, bag_root, compression=args.compression, engine=args.engine,
-                                    node_params=node_params, foxglove_port=getattr(args, "foxglove", None))
+                                    node_params=node_params, foxglove_port=getattr(args, "foxglove", None),
+                                    nodes={r: swaps.implementation(r) for r in ROLES if r != "recorder"})
                 layout = ("composed" if args.composed else f"{'+'.join(group)} in one process, the others one "
                           "each" if group else "one process per node")
                 print(f"{setup.run_id}: ROS_DOMAIN_ID={domain}, bag {setup.bag_dir}, {layout}", flush=True)
+                for role, spec in swaps.nodes.items():
+                    print(f"{role}: the user's node {spec} (python -m f18_sil.ros.entry user {role} {spec})",
+                          flush=True)
+                for role in swaps.external:
+                    print(external_instructions(role, setup, domain), flush=True)
                 if getattr(args, "foxglove", None) is not None:
                     print(f"Foxglove live view: open ws://127.0.0.1:{args.foxglove} in Foxglove (layout "
                           "f18_sil/data/foxglove_layout.json); it ends with the run", flush=True)
@@ -572,7 +696,7 @@ def cmd_launch(args: Any) -> int:
                         ending = _run_composed_process(setup, domain, args, rt_priority, intr, bar)
                     else:
                         ending = launch_processes(setup, domain, args.timeout, setup.bag_dir / "logs",
-                                                  args.real_time or 0.0, rt_priority, group, intr, bar)
+                                                  args.real_time or 0.0, rt_priority, group, intr, bar, swaps)
                 finally:
                     bar.close()
                 wall = time.perf_counter() - t0

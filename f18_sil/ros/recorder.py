@@ -32,6 +32,7 @@ from f18_sil import __version__
 from f18_sil.bag import (END_RECORD, LOOP_STATS_RECORD, ROSBAG2_RECORD, RUN_RECORD, bag_metadata, msg_definition,
                           qos_profiles, qos_yaml, sealed, serialized_metadata, write_metadata_yaml)
 from f18_sil.mcap_writer import FastMcapWriter
+from f18_sil.ros import identity
 from f18_sil.ros import interfaces as itf
 from f18_sil.ros.wire import BlockWire
 
@@ -70,6 +71,7 @@ class RecorderNode(Node):
         self.writer.add_metadata(RUN_RECORD, sealed({
             "run_id": run_id, "version": __version__, "dt_ns": str(dt_ns),
             "scenario_yaml": manifest.get("scenario_yaml", ""), "params_json": manifest.get("params_json", ""),
+            "nodes_json": json.dumps(manifest.get("nodes", {})),
             "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}))
         self.channels: dict[str, int] = {}
         self.counts: dict[str, int] = {}
@@ -90,6 +92,17 @@ class RecorderNode(Node):
 
             self.view = FoxgloveView(int(manifest["foxglove_port"]))
         self._subs: list[Any] = []
+        # in a run (the launcher's manifest says so), only the announced publishers are recorded
+        # (f18_sil.ros.identity); the ready announcements themselves are recorded as they come
+        self.verify = bool(manifest.get("verify_publishers", False))
+        self.announced = identity.Publishers()
+        self.refused: dict[str, int] = {}
+        # every topic but ready is read by a GidReader, emptied every DRAIN_S: each message with its publisher's
+        # GID, at the cost of one take (the recorder is off the loop's critical path; an executor callback per
+        # message plus a second reader for the GID cost the composed graph about a third of its speed)
+        self._readers: list[tuple[str, Any, Any]] = []  # (full topic, GidReader, record function)
+        self._held: list[tuple[str, str, bytes, Any]] = []  # from a publisher not announced yet
+        self.announced.listeners.append(self._release)
         self.ready_pub = self.create_publisher(itf.TOPICS["ready"][0], "ready", itf.STATUS_QOS)
         self._ready_timer = self.create_timer(0.05, self._announce,
                                               clock=RclClock(clock_type=ClockType.STEADY_TIME))
@@ -103,8 +116,15 @@ class RecorderNode(Node):
                                                              data=msg_definition(tname).encode())
             profiles = qos_profiles(qos.reliability.name.lower(), qos.durability.name.lower(), qos.depth,
                                     qos.history.name.lower())
-            self._subs.append(self.create_subscription(
-                typ, topic, self._handler(full, self._stamp_reader(typ, topic)), qos, raw=True))
+            handler = self._handler(full, self._stamp_reader(typ, topic))
+            if topic == "ready":
+                self._subs.append(self.create_subscription(typ, topic, self._ready_handler(handler), qos, raw=True))
+            elif not identity.unavailable():
+                reader = identity.GidReader(self, typ, topic, qos)
+                self._readers.append((full, reader, handler))
+                self._subs.append(reader)
+            else:
+                self._subs.append(self.create_subscription(typ, topic, handler, qos, raw=True))
             # the type's RIHS01 hash, from this node's own subscription (rosbag2 records the publishers')
             own = self.get_subscriptions_info_by_topic(full)
             type_hash = str(own[0].topic_type_hash) if own else ""
@@ -117,12 +137,61 @@ class RecorderNode(Node):
             self.type_hashes[full] = type_hash
         if self.view is not None:
             self.view.advertise(self.topic_types)
+        self._drain_timer = self.create_timer(self.DRAIN_S, self.drain,
+                                              clock=RclClock(clock_type=ClockType.STEADY_TIME))
+
+    DRAIN_S = 0.002
+
+    def drain(self) -> None:
+        """Record what has arrived on every topic: a message of a publisher announced for its topic (or any, outside
+        a run), held while its publisher may still announce itself, else refused and counted."""
+        for topic, reader, record in self._readers:
+            while (got := reader.take_one()) is not None:
+                self._verdict(topic, got[0], got[1], record)
+
+    def _verdict(self, topic: str, gid: str, raw: bytes, record: Any) -> None:
+        if not self.verify:
+            record(raw)
+            return
+        ok = self.announced.gids.get(topic)
+        if gid == ok:
+            record(raw)
+        elif ok is None and not self.announced.frozen:
+            self._held.append((topic, gid, raw, record))
+        else:
+            self.refused[topic] = self.refused.get(topic, 0) + 1
+            n = self.refused[topic]
+            if n == 1 or n % 1000 == 0:
+                self.get_logger().warning(f"not recorded: {n} message(s) on {topic} from publishers not announced "
+                                          f"in this run's ready handshake (the last from {gid})")
+
+    def _release(self) -> None:
+        held, self._held = self._held, []
+        for topic, gid, raw, record in held:
+            self._verdict(topic, gid, raw, record)
+
+    def _ready_handler(self, record):  # type: ignore[no-untyped-def]
+        def on_ready(raw: bytes) -> None:
+            body = self._status_json(raw)
+            if self.verify and body:
+                self.announced.announce(body)
+            record(raw)
+
+        return on_ready
+
+    def destroy_node(self) -> None:
+        for _, reader, _ in self._readers:
+            reader.destroy()
+        self._readers = []
+        super().destroy_node()
 
     def _announce(self) -> None:
-        """Say ``ready`` once every subscription has matched a publisher (the plant waits for it)."""
-        if all(sub.get_publisher_count() >= 1 for sub in self._subs):
+        """Say ``ready`` once every subscription has matched a publisher and, in a run, every publisher has
+        announced itself (the plant waits for it)."""
+        known = not self.verify or all(self.announced.known(t) for t, _, _ in self._readers)
+        if known and all(sub.get_publisher_count() >= 1 for sub in self._subs):
             msg = itf.TOPICS["ready"][0]()
-            msg.data = json.dumps({"role": "recorder"})
+            msg.data = json.dumps(identity.announcement("recorder", self, [self.ready_pub]))
             self.ready_pub.publish(msg)
             self._ready_timer.cancel()
 
@@ -208,6 +277,8 @@ class RecorderNode(Node):
     def _on_status(self, raw: bytes) -> None:
         st = self._status_json(raw)
         self.run_mode = st.get("mode", self.run_mode)
+        if st.get("state") in ("RUNNING", "COMPLETED", "ABORTED"):
+            self.announced.freeze()
         if st.get("state") in ("COMPLETED", "ABORTED"):
             self.end_state, self.end_reason = st["state"], st.get("reason", "")
             self.loop_stats = st.get("loop_stats", {})
@@ -252,6 +323,9 @@ class RecorderNode(Node):
         """Finish the MCAP (summary, CRCs) and write metadata.yaml. Idempotent; called from ``finally``."""
         if self.closed:
             return
+        if not self.failed:
+            self.drain()  # what arrived since the last drain
+            self.announced.freeze()  # what is still held was never announced: refused
         self.closed = True
         if self.view is not None:
             with contextlib.suppress(Exception):
@@ -270,7 +344,8 @@ class RecorderNode(Node):
         missing = {t: n - self.counts.get(t, 0) for t, n in expected.items() if self.counts.get(t, 0) < n}
         if state == "COMPLETED" and missing:
             state, why = "ABORTED", f"messages missing at close: {missing}"
-        end = {"end_state": state, "reason": why, "counts": json.dumps(self.counts)}
+        end = {"end_state": state, "reason": why, "counts": json.dumps(self.counts),
+               "refused_counts": json.dumps(self.refused)}
         topics = [{"name": t, "type": self.topic_types[t], "qos": self.qos_profiles[t],
                    "type_hash": self.type_hashes[t], "count": c} for t, c in self.counts.items()]
         metadata = bag_metadata(self.mcap_name, topics, self.first_ns or 0, self.last_ns,

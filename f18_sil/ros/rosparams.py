@@ -16,7 +16,9 @@ from typing import Any
 
 import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from f18_sil.core import scenario as sc
 from f18_sim.core.config import Key
@@ -60,6 +62,8 @@ def _to_ros(name: str, key: Key, value: Any) -> tuple[str, Any]:
         return name, float(value)
     if key.kind == "names":
         return name, [str(v) for v in value]
+    if key.kind == "numbers":
+        return name, [float(v) for v in value]
     return name, value
 
 
@@ -113,6 +117,9 @@ NODE_PARAMS: dict[str, tuple[type, float, float, Any, tuple[str, ...], str]] = {
                                  "fault injection: a nan in the plant state at this step (-1: never)"),
     "inject_nan_command_at_step": (int, -1, 1_000_000_000, -1, ("inner",),
                                    "fault injection: a nan surface command at this step (-1: never)"),
+    "max_foreign_messages": (int, 0, 1_000_000_000, 100, ("plant",),
+                             "loop messages from publishers not announced in this run's ready handshake: past this "
+                             "many (refused by the plant, or seen on a loop topic) the run ends ABORTED"),
 }
 
 
@@ -152,6 +159,8 @@ def declare(node: Node, role: str) -> None:
         if not _wanted(name, NODE_SECTIONS[role]):
             continue
         rname, default = _to_ros(name, key, key.default)
+        if key.kind == "numbers" and not default:  # an empty list has no ROS type: declared typed, unset
+            default = Parameter.Type.DOUBLE_ARRAY
         node.declare_parameter(rname, default, descriptor(name, key))
 
 
@@ -162,14 +171,17 @@ def document(node: Node, role: str) -> dict[str, Any]:
         if not _wanted(name, NODE_SECTIONS[role]):
             continue
         rname = "maneuver.segments_yaml" if name == "maneuver.segments" else name
-        v = node.get_parameter(rname).value
+        try:
+            v = node.get_parameter(rname).value
+        except ParameterUninitializedException:  # a typed key left unset (an empty list of numbers)
+            continue
         if name == "maneuver.segments":
             v = yaml.safe_load(v) if v else None
         elif isinstance(v, float) and math.isnan(v):
             v = None
         elif v == "" and key.default is None:
             v = None
-        elif key.kind == "names":
+        elif key.kind in ("names", "numbers"):
             v = list(v)
         if v is None:
             continue
@@ -187,7 +199,7 @@ def write_params_file(resolved: dict[str, Any], path: Path, extra: dict[str, Any
     all_sections = tuple(sorted({s for v in NODE_SECTIONS.values() for s in v}))
     # unset keys (nan, "") are left out: each node declares them with that sentinel as its default
     flat = {k: v for k, v in flatten(resolved, all_sections).items()
-            if not (isinstance(v, float) and math.isnan(v)) and v != ""}
+            if not (isinstance(v, float) and math.isnan(v)) and v != "" and v != []}
     flat.update(extra or {})
     path.write_text(yaml.safe_dump({"/**": {"ros__parameters": flat}}, sort_keys=True))
     return path

@@ -15,7 +15,7 @@ from typing import Any
 from f18_sim.core.errors import ParameterError, out_of_range
 
 #: the kinds of value a key holds
-KINDS = ("number", "integer", "bool", "text", "choice", "names", "segments")
+KINDS = ("number", "integer", "bool", "text", "choice", "names", "numbers", "segments")
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,8 @@ class Key:
             return "an integer" + (f" in {self.range_text()}" if self.has_range else "")
         if self.kind == "choice":
             return f"one of {list(self.choices)}"
+        if self.kind == "numbers":
+            return "a list of finite numbers" + (f", each in {self.range_text()}" if self.has_range else "")
         return {"bool": "a bool", "text": "a str", "names": "a list of names (strings)",
                 "segments": "a list of segment mappings"}[self.kind]
 
@@ -70,6 +72,10 @@ class Key:
             ok = isinstance(value, bool)
         elif self.kind == "choice":
             ok = value in self.choices
+        elif self.kind == "numbers":
+            ok = isinstance(value, (list, tuple)) and all(
+                not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v) and self.in_range(v)
+                for v in value)
         else:
             ok = True
         if not ok:

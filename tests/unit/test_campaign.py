@@ -57,3 +57,22 @@ def test_campaign_cli_writes_csv_and_summary_and_refuses_bad_input(tmp_path):
     bad = subprocess.run(cmd[:-2] + ["--coefficients", "C_Lnope", "--out", str(tmp_path / "d")],
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "C_Lnope" in bad.stderr and not (tmp_path / "d").exists()
+
+
+def test_a_runs_draw_as_scenario_keys_is_the_same_design_model():
+    """uncertainty.factors (what ``campaign --launch`` passes each launch) builds run i's design model exactly as
+    the in-process campaign scales it; bad lists are refused, naming the key."""
+    from dataclasses import astuple
+
+    from f18_sil.ros.graph_campaign import run_overrides
+
+    base = sc.load("paper-fc1-turn", [])
+    f = draw_factors(5, 2, NAMES, (0.3, 1.7))
+    want = base.config.truth.scaled_each(f)
+    got = sc.load("paper-fc1-turn", run_overrides(NAMES, f)).config.nominal_outer
+    assert astuple(got)[1:] == astuple(want)[1:]  # every coefficient bit for bit (the first field is the name)
+    assert got != base.config.nominal_outer
+    with pytest.raises(ScenarioError, match=r"uncertainty.factors.*one per uncertainty.coefficients entry"):
+        sc.load("paper-fc1-turn", [f"uncertainty.coefficients=[{', '.join(NAMES)}]", "uncertainty.factors=[0.5]"])
+    with pytest.raises(ScenarioError, match=r"uncertainty.factors\[1\]"):
+        sc.load("paper-fc1-turn", ["uncertainty.coefficients=[C_LV, C_DV]", "uncertainty.factors=[0.5, -1]"])

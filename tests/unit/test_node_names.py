@@ -30,7 +30,7 @@ def test_a_node_is_named_by_its_role_and_uses_the_declared_topics(role):
                 pubs = {p.topic_name for p in node.publishers} - {"/parameter_events", "/rosout"}
                 assert subs == {_full(t) for t in itf.SUBSCRIBES[role]}
                 want = {_full(t) for t, v in itf.TOPICS.items() if v[2] in (role, "every node")}
-                assert pubs == (want - {_full("ready")} if role == "plant" else want)
+                assert pubs == want  # the plant announces its publishers on ready too
             finally:
                 node.destroy_node()
         finally:

@@ -13,9 +13,11 @@ from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.qos import QoSCompatibility, qos_check_compatible
+from rclpy.serialization import deserialize_message
 
 from f18_sil.core import scenario as sc
 from f18_sil.core.closed_loop import ENGINES, STEPPERS, role_stepper, schedule_of, sensor_model
+from f18_sil.ros import identity
 from f18_sil.ros import interfaces as itf
 from f18_sil.ros import rosparams
 
@@ -56,15 +58,26 @@ class F18Node(Node):
         self.reference_block_rows = self.sched.reference_block_rows()
         self._inputs: list[Any] = []
         self._outputs: list[Any] = []  # the lockstep writers (rclpy publishers)
+        self._all_pubs: list[Any] = []  # every writer, announced with its GID on ready
         self.real_time = False  # the plant's run mode, from its RUNNING status: only then are stale samples skipped
+        # who may drive this node: the publishers announced on ready (f18_sil.ros.identity)
+        self.announced = identity.Publishers()
+        self.ready_roles: set[str] = set()
+        self.refused_total = 0
+        self._ready_pub = self._pub("ready")
+        self.create_subscription(itf.TOPICS["ready"][0], "ready", self._on_ready, itf.STATUS_QOS)
+        if identity.unavailable() and self.role == "plant":
+            self.get_logger().warning(f"publisher identities are not checked: {identity.unavailable()}")
         if self.role != "plant":
-            self._ready_pub = self._pub("ready")
             self._ready_timer = self.create_timer(0.05, self._announce, clock=self.steady)
-            self.create_subscription(itf.TOPICS["run_status"][0], "run_status", self._on_run_status, itf.STATUS_QOS)
+            self._status_sub = identity.VerifiedSubscription(
+                self, itf.TOPICS["run_status"][0], "run_status", self._on_run_status, itf.STATUS_QOS,
+                self.announced, self._on_refused)
 
     def _pub(self, topic: str):  # type: ignore[no-untyped-def]
         typ, qos, _, _, _ = itf.TOPICS[topic]
         pub = self.create_publisher(typ, topic, qos)
+        self._all_pubs.append(pub)
         if qos is not itf.LOCKSTEP_QOS:
             return pub
         self._outputs.append(pub)
@@ -82,26 +95,62 @@ class F18Node(Node):
                 return False
         return True
 
-    def _sub(self, topic: str, cb, raw: bool = False):  # type: ignore[no-untyped-def]
+    def _sub(self, topic: str, cb):  # type: ignore[no-untyped-def]
+        """A loop input (raw bytes to ``cb``), passed on only from the publisher announced for it."""
         typ, qos, _, _, _ = itf.TOPICS[topic]
-        sub = self.create_subscription(typ, topic, cb, qos, raw=raw)
+        sub = identity.VerifiedSubscription(self, typ, topic, cb, qos, self.announced, self._on_refused)
         self._inputs.append(sub)
         return sub
 
-    def _on_run_status(self, msg) -> None:  # type: ignore[no-untyped-def]
+    def _on_ready(self, msg) -> None:  # type: ignore[no-untyped-def]
         try:
-            self.real_time = json.loads(msg.data).get("mode") == "real_time"
+            body = json.loads(msg.data)
+        except ValueError:
+            return
+        if isinstance(body, dict):
+            self.ready_roles.add(str(body.get("role", "?")))
+            self.announced.announce(body)
+
+    def _on_refused(self, topic: str, gid: str, n: int) -> None:
+        """A loop message from a publisher not announced in this run: refused, counted, logged (the first of each
+        publisher, then every 1000th)."""
+        self.refused_total += 1
+        if n == 1 or n % 1000 == 0:
+            self.get_logger().warning(f"refused {n} message(s) on {topic} from publisher {gid}: not announced in "
+                                      "this run's ready handshake")
+
+    def _on_run_status(self, raw: bytes) -> None:
+        try:
+            body = json.loads(deserialize_message(raw, itf.TOPICS["run_status"][0]).data)
         except (ValueError, AttributeError):
-            pass
+            return
+        self.real_time = body.get("mode") == "real_time"
+        if body.get("state") in ("RUNNING", "COMPLETED", "ABORTED"):
+            self.announced.freeze()  # the run has started: every publisher of it is known
+
+    def _inputs_known(self) -> bool:
+        """The publisher of every input (and of run_status) has announced itself."""
+        subs = [*self._inputs, *([self._status_sub] if self.role != "plant" else [])]
+        return identity.unavailable() != "" or all(self.announced.known(s.topic) for s in subs)
+
+    def announce_ready(self) -> None:
+        msg = itf.TOPICS["ready"][0]()
+        msg.data = json.dumps(identity.announcement(self.role, self, self._all_pubs))
+        self._ready_pub.publish(msg)
 
     def _announce(self) -> None:
-        """Say ``ready`` once every input has matched its publisher and every writer its readers (the plant starts on
+        """Say ``ready`` (with the GID of every publisher of this node) once every input has matched its publisher
+        and knows it from its announcement, and every writer has matched its readers (the plant starts on
         everybody's ready)."""
-        if self._inputs and all(s.get_publisher_count() >= 1 for s in self._inputs) and self._writers_matched():
-            msg = itf.TOPICS["ready"][0]()
-            msg.data = json.dumps({"role": self.role})
-            self._ready_pub.publish(msg)
+        if (self._inputs and all(s.get_publisher_count() >= 1 for s in self._inputs) and self._writers_matched()
+                and self._inputs_known()):
+            self.announce_ready()
             self._ready_timer.cancel()
+
+    def destroy_node(self) -> None:
+        for s in [*self._inputs, *([self._status_sub] if hasattr(self, "_status_sub") else [])]:
+            s.destroy()
+        super().destroy_node()
 
 
 def _skip_to_newest(node: Any, states: dict[int, Any], extra: dict[int, Any]) -> None:

@@ -33,9 +33,9 @@ class InnerNode(F18Node):
             raise sc.ScenarioError(f"ROS parameter refused: {exc}") from exc
         self.state_wire = BlockWire("state", rows=self.state_block_rows)
         self.surface_wire = SurfaceWire()
-        self._sub("state", self._on_state, raw=True)
+        self._sub("state", self._on_state)
         self.omega_wire = OmegaWire()
-        self._sub("omega_v_cmd", self._on_omega, raw=True)
+        self._sub("omega_v_cmd", self._on_omega)
         self.states: dict[int, np.ndarray] = {}
         self.omegas: dict[int, np.ndarray] = {}
         self.next_k = 0

@@ -27,9 +27,9 @@ class OuterNode(F18Node):
         self.thrust_wire = BlockWire("thrust_rate_cmd", labelled=True, rows=(1,))
         self._thrust_si = SCALE["thrust_rate_cmd"]
         self.outer_state_wire = BlockWire("outer_state", labelled=True, rows=(1,))
-        self._sub("outer_state", self._on_state, raw=True)
+        self._sub("outer_state", self._on_state)
         self.ref_wire = BlockWire("reference", rows=self.reference_block_rows)
-        self._sub("reference", self._on_reference, raw=True)
+        self._sub("reference", self._on_reference)
         self.states: dict[int, np.ndarray] = {}
         self.refs: dict[int, Any] = {}
         self.next_k = 0

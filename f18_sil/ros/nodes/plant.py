@@ -42,6 +42,7 @@ from f18_sil.core.errors import F18SilError
 from f18_sil.core.schedule import inner_fires, outer_fires, run_length
 from f18_sil.core.odometry import NavigationCovariance, attitude, odometry_si, quaternion_xyzw, specific_force_frd
 from f18_sil.core.wire_units import FT_M, LBF_N, SCALE, state_through_wire
+from f18_sil.ros import identity
 from f18_sil.ros import interfaces as itf
 from f18_sil.ros import rosparams
 from f18_sil.ros.barrier import CommandBarrier
@@ -99,10 +100,14 @@ class PlantNode(F18Node):
         self.pub_nav_odom = self._pub("nav/odom")
         self.pub_imu = self._pub("imu")
         self.pub_status = self._pub("run_status")
-        self._sub("surface_cmd", self._on_surface, raw=True)
-        self._sub("thrust_rate_cmd", self._on_thrust, raw=True)
-        self.ready_roles: set[str] = set()
-        self.create_subscription(itf.TOPICS["ready"][0], "ready", self._on_ready, itf.STATUS_QOS)
+        self._sub("surface_cmd", self._on_surface)
+        self._sub("thrust_rate_cmd", self._on_thrust)
+        # foreign publishers on the loop topics (f18_sil.ros.identity): what the plant refused, what it saw elsewhere
+        self.max_foreign = node_params["max_foreign_messages"]
+        self.foreign: dict[str, dict[str, Any]] = {}  # gid -> {topic, node, messages}
+        self._sentinels: dict[str, Any] = {}  # topic -> a GidReader counting a foreign publisher's messages there
+        self._next_scan = 0.0
+        self.announce_ready()  # the controllers wait for the plant's publishers before they say ready
         self._t_ready: float | None = None
         # an outer step whose /clock, odom and imu wait: (k, x, the deflections in force over the step to k)
         self._clock_due: tuple[int, np.ndarray, np.ndarray] | None = None
@@ -117,9 +122,6 @@ class PlantNode(F18Node):
         self._watchdog = self.create_timer(0.05, self._tick, clock=self.steady)
 
     # -- start-up and liveness (steady clock) ---------------------------------------------------------------------
-    def _on_ready(self, msg) -> None:  # type: ignore[no-untyped-def]
-        self.ready_roles.add(json.loads(msg.data).get("role", "?"))
-
     SETTLE_S = 0.3  # after everybody's reader side matched, let the writer sides finish matching too
 
     def _graph_ready(self) -> bool:
@@ -130,7 +132,8 @@ class PlantNode(F18Node):
               and self.pub_outer_state.get_subscription_count() >= 1 + record
               and self.pub_odom.get_subscription_count() >= record  # odom's only reader is the recorder
               and self.pub_clock.get_subscription_count() >= 1  # the reference (or a relay: f18_sil.ros.faultproxy)
-              and all(s.get_publisher_count() >= 1 for s in self._inputs) and self._writers_matched())
+              and all(s.get_publisher_count() >= 1 for s in self._inputs) and self._writers_matched()
+              and self._inputs_known())
         if not ok:
             self._t_ready = None
             return False
@@ -166,7 +169,11 @@ class PlantNode(F18Node):
             self.finish_stopped()
             return
         if not self.started:
-            if self._graph_ready():
+            if self.announced.conflicts:
+                self._finish("ABORTED", "refused to start: " + "; ".join(self.announced.conflicts)
+                             + " (another node on this ROS domain claims a role of this run)")
+            elif self._graph_ready():
+                self.announced.freeze()
                 self.started = True
                 self._t_last_progress = now
                 self._status("RUNNING", "graph connected"
@@ -180,11 +187,69 @@ class PlantNode(F18Node):
                                         f"not ready: {sorted(need) or 'none'} (a node missing, or incompatible "
                                         "QoS)")
             return
+        if now >= self._next_scan:
+            self._next_scan = now + self.SCAN_S
+            self._scan_foreign()
+            if self.end_state is not None:
+                return
         if now - self._t_last_progress > self.timeout_s:
             k = self.stepper.k
             missing = self.barrier.missing(k)
             self._finish("ABORTED", f"step {k} (t = {k * self.dt_s:.3f} s): no {', '.join(missing)} within "
                                     f"lockstep_timeout_s = {self.timeout_s} s")
+
+    # -- foreign publishers ---------------------------------------------------------------------------------------
+    SCAN_S = 0.5  # how often the loop topics' writers are compared with the announced ones
+
+    def _loop_topics(self) -> list[str]:
+        ns = self.get_namespace().rstrip("/")
+        return [t if t.startswith("/") else f"{ns}/{t}" for t, v in itf.TOPICS.items() if t != "ready"]
+
+    def _scan_foreign(self) -> None:
+        """A writer on a loop topic that nobody announced: named in the log once, and its messages counted from
+        then on (a reader of that topic for the plant alone); past max_foreign_messages the run ends ABORTED."""
+        for topic in self._loop_topics():
+            for info in self.get_publishers_info_by_topic(topic):
+                gid = identity.gid_hex(info.endpoint_gid)
+                if gid == self.announced.gids.get(topic) or gid in self.foreign:
+                    continue
+                self.foreign[gid] = {"topic": topic, "node": f"{info.node_namespace.rstrip('/')}/{info.node_name}",
+                                     "messages": 0}
+                self.get_logger().warning(f"foreign publisher on {topic}: {self.foreign[gid]['node']} ({gid}), not "
+                                          "announced in this run's ready handshake; its messages are refused")
+                inputs = {s.topic for s in self._inputs}  # those count what they refuse themselves
+                if topic not in self._sentinels and topic not in inputs and not identity.unavailable():
+                    typ = itf.TOPICS[topic if topic == "/clock" else
+                                     topic[len(self.get_namespace().rstrip("/")) + 1:]][0]
+                    self._sentinels[topic] = identity.GidReader(self, typ, topic, itf.SENTINEL_QOS)
+        for topic, reader in self._sentinels.items():
+            own = self.announced.gids.get(topic)
+            for gid, _ in reader.take():
+                if gid != own:
+                    self._count_foreign(topic, gid)
+
+    def _on_refused(self, topic: str, gid: str, n: int) -> None:
+        super()._on_refused(topic, gid, n)
+        self._count_foreign(topic, gid)
+
+    def _count_foreign(self, topic: str, gid: str) -> None:
+        entry = self.foreign.setdefault(gid, {"topic": topic, "node": "?", "messages": 0})
+        entry["messages"] += 1
+        total = sum(e["messages"] for e in self.foreign.values())
+        if total > self.max_foreign and self.end_state is None and self.started:
+            self._finish("ABORTED", f"{total} loop messages from publishers not announced in this run "
+                                    f"(max_foreign_messages = {self.max_foreign}), the last on {topic} from {gid}")
+
+    def foreign_summary(self) -> dict[str, Any]:
+        return {"refused_by_plant": self.refused_total,
+                "messages": sum(e["messages"] for e in self.foreign.values()),
+                "publishers": {g: dict(e) for g, e in self.foreign.items()}}
+
+    def destroy_node(self) -> None:
+        for reader in self._sentinels.values():
+            reader.destroy()
+        self._sentinels.clear()
+        super().destroy_node()
 
     # -- lockstep ---------------------------------------------------------------------------------------------------
     def _on_surface(self, raw: bytes) -> None:
@@ -353,6 +418,7 @@ class PlantNode(F18Node):
         s = itf.TOPICS["run_status"][0]()
         body = {"state": state, "reason": reason, "k": self.stepper.k, "t_s": self.stepper.k * self.dt_s,
                 "run": self.scenario.name, "mode": "real_time" if self.rt_factor else "lockstep"}
+        body["foreign"] = self.foreign_summary()
         if state in ("COMPLETED", "ABORTED"):
             body["loop_stats"] = self.stats.summary(time.monotonic() - self._t0_wall if self.started else 0.0,
                                                     self.stepper.k * self.dt_s, self.rt_factor)

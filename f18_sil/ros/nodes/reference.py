@@ -30,8 +30,8 @@ class ReferenceNode(F18Node):
         self.pub_path = self._pub("reference_path")
         self.ref_wire = BlockWire("reference", rows=self.reference_block_rows)
         self.clock_wire, self.odom_wire, self.error_wire = ClockWire(), OdometryWire(), TrackingErrorWire()
-        self._sub("/clock", self._on_clock, raw=True)
-        self._sub("odom", self._on_odom, raw=True)
+        self._sub("/clock", self._on_clock)
+        self._sub("odom", self._on_odom)
         self.X1r_m: dict[int, np.ndarray] = {}  # the reference position [m] of the outer steps published, until used
         self.odom_m: dict[int, np.ndarray] = {}  # positions [m] of odoms that came before their reference row
         self._publish_path()

@@ -1,0 +1,314 @@
+"""Who sent a message: the publisher GIDs of a run, announced in its ready handshake, and subscriptions that pass on
+only the messages of those publishers.
+
+rclpy 7.1 (Jazzy) gives a subscription callback no publisher GID (its message info has the timestamps and sequence
+numbers only, and the EventsExecutor refuses the two-argument callback), and no GID of a publisher of its own. Both
+are in rcl and rmw, which rclpy has loaded: :func:`publisher_gid` asks rmw for a publisher's GID, and
+:class:`GidReader` is a second rcl subscription on the same topic, never given to an executor, whose messages are
+taken with their ``rmw_message_info_t`` (``rcl_take_serialized_message``). :class:`VerifiedSubscription` pairs it
+with the node's ordinary raw subscription, which wakes the executor and carries the bytes: each message is passed on
+only if the reader's copy of the same bytes came from a publisher announced for that topic
+(:class:`Publishers`).
+
+The announcement (on ``ready``, JSON): ``{"role": ROLE, "publishers": {FULL_TOPIC: GID}}``, GID as 32 hex digits.
+A role is trusted only for the topics the graph's interface says it publishes (:data:`f18_sil.ros.interfaces.TOPICS`);
+a topic has one publisher in a run, and a second GID announced for it is a conflict (the plant refuses to start).
+"""
+
+from __future__ import annotations
+
+import collections
+import ctypes
+import functools
+import os
+import time
+from collections.abc import Callable
+from typing import Any
+
+from f18_sil.ros import interfaces as itf
+
+GID_BYTES = 16  # RMW_GID_STORAGE_SIZE in Jazzy
+PENDING_MAX = 4096  # reader copies waiting for their raw twin (normally none or one)
+COPY_WAIT_S = 0.05  # the longest wait for the reader's copy of a message the executor has
+
+
+class _Allocator(ctypes.Structure):
+    _fields_ = [("allocate", ctypes.c_void_p), ("deallocate", ctypes.c_void_p), ("reallocate", ctypes.c_void_p),
+                ("zero_allocate", ctypes.c_void_p), ("state", ctypes.c_void_p)]
+
+
+class _Uint8Array(ctypes.Structure):  # rcutils_uint8_array_t = rcl_serialized_message_t
+    _fields_ = [("buffer", ctypes.POINTER(ctypes.c_uint8)), ("buffer_length", ctypes.c_size_t),
+                ("buffer_capacity", ctypes.c_size_t), ("allocator", _Allocator)]
+
+
+class _Gid(ctypes.Structure):  # rmw_gid_t
+    _fields_ = [("implementation_identifier", ctypes.c_char_p), ("data", ctypes.c_uint8 * GID_BYTES)]
+
+
+class _MessageInfo(ctypes.Structure):  # rmw_message_info_t
+    _fields_ = [("source_timestamp", ctypes.c_int64), ("received_timestamp", ctypes.c_int64),
+                ("publication_sequence_number", ctypes.c_uint64), ("reception_sequence_number", ctypes.c_uint64),
+                ("publisher_gid", _Gid), ("from_intra_process", ctypes.c_bool)]
+
+
+class _Libs:
+    def __init__(self) -> None:
+        import rclpy
+
+        lib_dir = os.path.normpath(os.path.join(os.path.dirname(rclpy.__file__), "..", "..", ".."))
+
+        def load(*names: str) -> ctypes.CDLL:
+            for name in names:
+                for path in (os.path.join(lib_dir, name), name):
+                    try:
+                        return ctypes.CDLL(path)
+                    except OSError:
+                        continue
+            raise OSError(f"none of {names} can be loaded")
+
+        self.rcl = load("librcl.so")
+        self.rcutils = load("librcutils.so")
+        impl = os.environ.get("RMW_IMPLEMENTATION", "") or "rmw_fastrtps_cpp"
+        self.rmw = load("librmw_implementation.so", f"lib{impl}.so")
+        self.rcutils.rcutils_get_default_allocator.restype = _Allocator
+        self.rcutils.rcutils_uint8_array_init.argtypes = [ctypes.POINTER(_Uint8Array), ctypes.c_size_t,
+                                                          ctypes.POINTER(_Allocator)]
+        self.rcutils.rcutils_uint8_array_fini.argtypes = [ctypes.POINTER(_Uint8Array)]
+        self.rcl.rcl_take_serialized_message.argtypes = [ctypes.c_void_p, ctypes.POINTER(_Uint8Array),
+                                                         ctypes.POINTER(_MessageInfo), ctypes.c_void_p]
+        self.rcl.rcl_publisher_get_rmw_handle.restype = ctypes.c_void_p
+        self.rcl.rcl_publisher_get_rmw_handle.argtypes = [ctypes.c_void_p]
+        self.rmw.rmw_get_gid_for_publisher.argtypes = [ctypes.c_void_p, ctypes.POINTER(_Gid)]
+
+
+@functools.lru_cache(maxsize=1)
+def _libs() -> _Libs | str:
+    try:
+        return _Libs()
+    except (OSError, AttributeError) as exc:
+        return f"rcl/rmw not reachable through ctypes ({exc})"
+
+
+def unavailable() -> str:
+    """Why publisher identities cannot be checked here, or "" if they can."""
+    libs = _libs()
+    return libs if isinstance(libs, str) else ""
+
+
+def gid_hex(data: Any) -> str:
+    """A GID (bytes, a list of ints as in TopicEndpointInfo.endpoint_gid) as 32 hex digits."""
+    return bytes(bytearray(data)[:GID_BYTES]).hex()
+
+
+def publisher_gid(publisher: Any) -> str:
+    """The GID of one of this process's publishers (an rclpy Publisher or our BlockingPublisher around one)."""
+    libs = _libs()
+    if isinstance(libs, str):
+        raise OSError(libs)
+    pub = getattr(publisher, "pub", publisher)
+    gid = _Gid()
+    with pub.handle:
+        rmw_pub = libs.rcl.rcl_publisher_get_rmw_handle(pub.handle.pointer)
+        if not rmw_pub or libs.rmw.rmw_get_gid_for_publisher(rmw_pub, ctypes.byref(gid)) != 0:
+            raise OSError(f"rmw_get_gid_for_publisher failed for {pub.topic_name}")
+    return gid_hex(gid.data)
+
+
+def full_topic(node: Any, topic: str) -> str:
+    return topic if topic.startswith("/") else f"{node.get_namespace().rstrip('/')}/{topic}"
+
+
+class GidReader:
+    """An rcl subscription of ``node`` on ``topic`` outside every executor: :meth:`take` returns what has arrived, as
+    (publisher GID, serialized bytes)."""
+
+    def __init__(self, node: Any, msg_type: type, topic: str, qos: Any) -> None:
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        from rclpy.type_support import check_for_type_support
+
+        libs = _libs()
+        if isinstance(libs, str):
+            raise OSError(libs)
+        self._libs = libs
+        check_for_type_support(msg_type)
+        with node.handle:
+            self.handle = _rclpy.Subscription(node.handle, msg_type, topic, qos.get_c_qos_profile())
+        self._buf = _Uint8Array()
+        alloc = libs.rcutils.rcutils_get_default_allocator()
+        if libs.rcutils.rcutils_uint8_array_init(ctypes.byref(self._buf), 256, ctypes.byref(alloc)) != 0:
+            raise OSError("rcutils_uint8_array_init failed")
+        self._info = _MessageInfo()
+        self._args = (self.handle.pointer, ctypes.byref(self._buf), ctypes.byref(self._info), None)
+        self._take = libs.rcl.rcl_take_serialized_message
+        self._gid_data = self._info.publisher_gid.data
+
+    def get_publisher_count(self) -> int:
+        return self.handle.get_publisher_count()
+
+    def take(self) -> list[tuple[str, bytes]]:
+        out = []
+        while (got := self.take_one()) is not None:
+            out.append(got)
+        return out
+
+    def take_one(self) -> tuple[str, bytes] | None:
+        """The next message that has arrived, or None. (The subscription handle is not entered: it lives as long
+        as this reader, which only its node's thread uses.)"""
+        if self._take(*self._args) != 0:
+            return None
+        return bytes(self._gid_data).hex(), ctypes.string_at(self._buf.buffer, self._buf.buffer_length)
+
+    def destroy(self) -> None:
+        if self._args:
+            self._args = ()
+            self.handle.destroy_when_not_in_use()
+            self._libs.rcutils.rcutils_uint8_array_fini(ctypes.byref(self._buf))
+
+
+def announced_role(topic: str) -> str:
+    """The role that may announce a publisher of ``topic`` (a full name): the publisher the interface names
+    (a remapped name, e.g. ``state_raw`` behind a relay, is nobody's)."""
+    best = ""
+    for rel in itf.TOPICS:
+        if (topic == rel or topic.endswith("/" + rel.lstrip("/"))) and len(rel) > len(best):
+            best = rel
+    return itf.TOPICS[best][2] if best else ""
+
+
+class Publishers:
+    """The publishers of this run: full topic -> GID, from the ready announcements; first come, then fixed. Once
+    :meth:`freeze` is called (the run has started), an announcement changes nothing."""
+
+    def __init__(self) -> None:
+        self.gids: dict[str, str] = {}
+        self.roles: dict[str, str] = {}  # topic -> the role that announced it
+        self.conflicts: list[str] = []
+        self.frozen = False
+        self.listeners: list[Callable[[], None]] = []
+
+    def announce(self, body: dict[str, Any]) -> None:
+        """One ready announcement (its JSON body). A conflict (a second GID for a topic) is kept in ``conflicts``."""
+        role = str(body.get("role", ""))
+        pubs = body.get("publishers")
+        if self.frozen or not isinstance(pubs, dict):
+            return
+        grew = False
+        for topic, gid in pubs.items():
+            if not isinstance(topic, str) or not isinstance(gid, str) or announced_role(topic) != role:
+                continue  # a role is trusted only for what it publishes (remapped topics are not loop topics)
+            old = self.gids.get(topic)
+            if old is None:
+                self.gids[topic], self.roles[topic] = gid, role
+                grew = True
+            elif old != gid:
+                why = f"{topic}: two publishers announced as {role} ({old} and {gid})"
+                if why not in self.conflicts:
+                    self.conflicts.append(why)
+        if grew:
+            for f in self.listeners:
+                f()
+
+    def known(self, topic: str) -> bool:
+        return topic in self.gids
+
+    def freeze(self) -> None:
+        if not self.frozen:
+            self.frozen = True
+            for f in self.listeners:
+                f()
+
+
+class VerifiedSubscription:
+    """A raw subscription whose messages reach ``callback`` only if their publisher is the one announced for the
+    topic (:class:`Publishers`). A message from a publisher not (yet) announced is held until the run starts, then
+    refused; a refused message is counted (``refused``, by GID) and reported through ``on_refused``.
+
+    Without rcl through ctypes (:func:`unavailable`), every message is passed on and ``checked`` is False."""
+
+    def __init__(self, node: Any, msg_type: type, topic: str, callback: Callable[[bytes], None], qos: Any,
+                 publishers: Publishers, on_refused: Callable[[str, str, int], None] | None = None) -> None:
+        self.topic = full_topic(node, topic)
+        self.callback = callback
+        self.publishers = publishers
+        self.on_refused = on_refused
+        self.refused: collections.Counter[str] = collections.Counter()
+        self.reader: GidReader | None = None
+        self.checked = not unavailable()
+        if self.checked:
+            # the reader first, so that a message reaches it no later than the subscription that wakes the executor
+            self.reader = GidReader(node, msg_type, topic, qos)
+        self._pending: collections.deque[tuple[str, bytes]] = collections.deque()
+        self._held: list[tuple[str, bytes]] = []
+        self.sub = node.create_subscription(msg_type, topic, self._on_raw if self.checked else callback, qos,
+                                            raw=True)
+        publishers.listeners.append(self._release)
+
+    def get_publisher_count(self) -> int:
+        return self.sub.get_publisher_count()
+
+    def _gid_of(self, raw: bytes) -> str | None:
+        """The GID of the reader's copy of ``raw``: the copies come in each publisher's order, but two publishers'
+        messages may interleave differently in the two subscriptions, so the copy is looked for, not popped. The
+        two subscriptions are fed one after the other: a copy not there yet is waited for, briefly."""
+        assert self.reader is not None
+        pending = self._pending
+        for i, (gid, data) in enumerate(pending):
+            if data == raw:
+                del pending[i]
+                return gid
+        take_one = self.reader.take_one
+        t_end = None
+        while True:
+            got = take_one()
+            if got is not None:
+                if got[1] == raw:
+                    return got[0]
+                pending.append(got)
+                if len(pending) > PENDING_MAX:
+                    pending.popleft()
+                continue
+            now = time.monotonic()
+            t_end = t_end or now + COPY_WAIT_S
+            if now > t_end:
+                return None
+
+    def _on_raw(self, raw: bytes) -> None:
+        gid = self._gid_of(raw)
+        ok = self.publishers.gids.get(self.topic)
+        if gid is not None and gid == ok:
+            self.callback(raw)
+        elif ok is None and not self.publishers.frozen and gid is not None:
+            self._held.append((gid, raw))  # its announcement may still be on its way (ready is another topic)
+        else:
+            self._refuse(gid or "unknown")
+
+    def _refuse(self, gid: str) -> None:
+        self.refused[gid] += 1
+        if self.on_refused is not None:
+            self.on_refused(self.topic, gid, self.refused[gid])
+
+    def _release(self) -> None:
+        held, self._held = self._held, []
+        for gid, raw in held:
+            ok = self.publishers.gids.get(self.topic)
+            if gid == ok:
+                self.callback(raw)
+            elif ok is None and not self.publishers.frozen:
+                self._held.append((gid, raw))
+            else:
+                self._refuse(gid)
+
+    def destroy(self) -> None:
+        if self.reader is not None:
+            self.reader.destroy()
+            self.reader = None
+
+
+def announcement(role: str, node: Any, publishers: list[Any], extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The body of a ready message: the role, and the GID of each of its publishers by full topic name."""
+    body: dict[str, Any] = {"role": role}
+    if not unavailable():
+        body["publishers"] = {full_topic(node, getattr(p, "pub", p).topic_name): publisher_gid(p) for p in publishers}
+    body.update(extra or {})
+    return body
