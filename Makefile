@@ -12,7 +12,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install -q --upgrade pip
 
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install -q -e '.[ros,test]'
+	$(BIN)/python -m pip install -q -e '.[ros,test,cluster]'
 	@touch $(STAMP)
 
 venv: $(STAMP)

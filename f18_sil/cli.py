@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -130,13 +131,102 @@ def _campaign_csv(runs: list[dict[str, Any]], names: list[str]) -> str:
     return buf.getvalue()
 
 
+def _campaign_identity(args: argparse.Namespace, scen: Any, spec: Any) -> dict[str, Any]:
+    """What makes two campaigns the same one (``--resume`` continues only that): the resolved scenario and the
+    draw's definition."""
+    names = list(spec.coefficients) or list(scen.resolved["uncertainty"]["coefficients"])
+    return {"scenario": scen.resolved, "runs": spec.runs, "seed": spec.seed, "factor_range": list(spec.factor_range),
+            "coefficients": names}
+
+
+def _cluster_campaign(args: argparse.Namespace, scen: Any, spec: Any) -> int:
+    """``campaign --cluster``: results streamed to DIR/results as they complete; ``--resume`` computes only the
+    missing runs of the same campaign. DIR is new (or empty), or, with --resume, a campaign folder of ours."""
+    from f18_sil.cluster import RESULTS, SPEC_FILE, ResultStore, run_on_cluster
+    from f18_sil.core.campaign import summarize, summary_table
+    from f18_sil.core.errors import F18SilError
+    from f18_sil.core.safe_io import OutputDir, _read_marker, check_path_text, files_below, write_marker
+
+    ident = _campaign_identity(args, scen, spec)
+    names = tuple(ident["coefficients"])
+    out = check_path_text(args.out, "--out")
+    try:
+        if args.resume:
+            marker = _read_marker(out) if out.is_dir() else None
+            if marker is None or marker.get("kind") != "f18-sil campaign" or not (out / SPEC_FILE).is_file():
+                raise F18SilError(f"--out = {args.out!r} is not a campaign folder of f18-sil --cluster; --resume "
+                                  "continues one")
+            from f18_sil.core.safe_io import read_text_capped
+
+            old = json.loads(read_text_capped(out / SPEC_FILE, f"--out/{SPEC_FILE}", 1 << 22))
+            if old != json.loads(json.dumps(ident)):
+                raise F18SilError(f"--resume: {args.out!r} holds another campaign (scenario, runs, seed, factor "
+                                  "range or coefficients differ); give the same arguments, or a new --out")
+            own = re.compile(rf"({re.escape(SPEC_FILE)}|{RESULTS}/part-\d{{5}}\.parquet(\.tmp)?)")
+            from f18_sil.core.safe_io import MARKER
+
+            foreign = sorted(f for f in files_below(out) - set(marker["files"]) - {MARKER} if not own.fullmatch(f))
+            if foreign:
+                raise F18SilError(f"--out = {args.out!r} holds files f18-sil did not write ({foreign[:5]}); "
+                                  "refusing to resume there")
+        else:
+            OutputDir(args.out, "--out", overwrite=False, kind="f18-sil campaign").check()
+            out.mkdir(parents=True, exist_ok=True)
+            (out / SPEC_FILE).write_text(json.dumps(ident, indent=1))
+            write_marker(out, "f18-sil campaign", [SPEC_FILE])
+    except F18SilError as exc:
+        print(f"f18-sil campaign: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    store = ResultStore(out, names)
+    is_turn = scen.resolved["maneuver"]["type"] == "turn"
+
+    def own_files() -> None:  # the marker lists every file of ours, so that --overwrite and --resume know them
+        write_marker(out, "f18-sil campaign", sorted(f for f in files_below(out) if not f.endswith(".tmp")
+                                                     and not f.startswith(".")))
+
+    try:
+        with _bar(spec.runs, "campaign", "runs", args) as bar:
+            info = run_on_cluster(scen.config, is_turn, spec.seed, spec.runs, names, spec.factor_range,
+                                  args.cluster, store, lambda done, _total: bar.update(done))
+    except KeyboardInterrupt:
+        own_files()
+        print(f"f18-sil campaign: interrupted; {len(store.rows())} of {spec.runs} runs are in {out / RESULTS}: "
+              f"continue with the same command and --resume", file=sys.stderr)
+        return EXIT_ABORTED
+    except (OSError, F18SilError, TimeoutError) as exc:
+        own_files()
+        print(f"f18-sil campaign: the cluster failed ({exc}); {len(store.rows())} of {spec.runs} runs are in "
+              f"{out / RESULTS}: continue with --resume", file=sys.stderr)
+        return EXIT_ABORTED
+    rows = [r for _, r in sorted(store.rows().items())]
+    s = summarize(rows, names, spec, info["workers"], info["wall_s"], 0.0, scen.config.duration_s)
+    s["cluster"] = {"address": args.cluster, "computed_now": info["computed"], "from_earlier": spec.runs -
+                    info["computed"], "retried": info["retried"], "connect_s": info["t_connect_s"]}
+    try:
+        for name, text in (("scenario.resolved.yaml", yaml.safe_dump(scen.resolved, sort_keys=False)),
+                           ("campaign.csv", _campaign_csv(rows, s["coefficients"])),
+                           ("summary.json", json.dumps(s, indent=2))):
+            tmp = out / f".{name}.tmp"
+            tmp.write_text(text)
+            os.replace(tmp, out / name)
+        own_files()
+    except OSError as exc:
+        return _write_failed("campaign", OutputDir(args.out, "--out"), exc)
+    print(f"{scen.name}: campaign of {s['runs']} runs, seed {s['seed']}, on {args.cluster} "
+          f"({info['computed']} computed now, {s['cluster']['from_earlier']} from before, {info['retried']} retried)")
+    print(summary_table(s))
+    print(f"results in {out}")
+    return EXIT_OK
+
+
 def cmd_campaign(args: argparse.Namespace) -> int:
     from f18_sil.core import scenario as sc
     from f18_sil.core.campaign import CampaignSpec, run_campaign, summary_table
     from f18_sil.core.errors import F18SilError, ScenarioError
 
     try:
-        out_dir = _out_dir(args.out, args.overwrite, "campaign")
+        # a cluster campaign streams into its folder and checks it itself (--resume continues one of ours)
+        out_dir = None if args.cluster else _out_dir(args.out, args.overwrite, "campaign")
         scen = sc.load(args.scenario, args.set, "multirate")
         from f18_sil.core.preflight import check_reference
 
@@ -154,9 +244,19 @@ def cmd_campaign(args: argparse.Namespace) -> int:
             from f18_sil.ros.graph_campaign import check_node_specs
 
             check_node_specs(args.node)
+        if args.resume and not args.cluster:
+            raise ScenarioError("--resume needs --cluster (the results of a cluster campaign stream to DIR/results)")
+        if args.cluster:
+            from f18_sil.cluster import parse_cluster
+
+            if args.launch:
+                raise ScenarioError("--cluster and --launch exclude each other (a launch per run is this machine's)")
+            parse_cluster(args.cluster)
     except F18SilError as exc:
         print(f"f18-sil campaign: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if args.cluster:
+        return _cluster_campaign(args, scen, spec)
 
     is_turn = scen.resolved["maneuver"]["type"] == "turn"
     names = tuple(scen.resolved["uncertainty"]["coefficients"])
@@ -246,6 +346,11 @@ def build_parser() -> argparse.ArgumentParser:
                          "at a time (default 1); with our nodes the results are the in-process ones, bit for bit")
     ca.add_argument("--node", action="append", default=[], metavar="ROLE=PKG.MODULE:FUNCTION",
                     help="with --launch: ROLE run by your node in every run (docs/NODE_CONTRACT.md)")
+    ca.add_argument("--cluster", default=None, metavar="local[:N]|tcp://HOST:PORT",
+                    help="run on Dask: a local cluster of N worker processes, or a running scheduler; results "
+                         "stream to DIR/results (Parquet) as they complete")
+    ca.add_argument("--resume", action="store_true",
+                    help="with --cluster: continue the campaign in --out, computing only the runs not on disk")
     ca.set_defaults(func=cmd_campaign)
 
     la = sub.add_parser("launch", help="run a scenario through the ROS 2 graph (one process per node), record it")

@@ -1,0 +1,109 @@
+"""Campaigns on Dask (f18_sil/cluster.py): a real scheduler and two workers started as separate processes with the
+dask CLI; one worker killed mid-campaign; every run's result equal to the process pool's; an interrupted campaign
+resumed, computing only the missing runs."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("distributed")
+pytest.importorskip("pyarrow")
+
+ROOT = Path(__file__).resolve().parents[2]
+DASK = str(Path(sys.executable).parent / "dask")
+CASE = ["paper-fc1-turn"]  # 80 s runs: long enough to kill a worker while it holds some
+
+
+def _campaign(out: Path, runs: int, *extra: str, **kw):  # type: ignore[no-untyped-def]
+    return subprocess.Popen([sys.executable, "-m", "f18_sil.cli", "campaign", *CASE, "--runs", str(runs), "--quiet",
+                             "--out", str(out), *extra], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, **kw)
+
+
+def _pool_csv(tmp_path: Path, runs: int) -> str:
+    p = _campaign(tmp_path / "pool", runs, "--workers", "2")
+    out, err = p.communicate(timeout=900)
+    assert p.returncode == 0, err
+    return (tmp_path / "pool" / "campaign.csv").read_text()
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_worker_killed_mid_campaign_costs_only_its_runs(tmp_path):
+    from distributed import Client
+
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = dict(os.environ, DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES="3")
+    procs = [subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        workers = {}
+        for name in ("a", "b"):
+            workers[name] = subprocess.Popen([DASK, "worker", address, "--nthreads", "1", "--no-nanny",
+                                              "--no-dashboard", "--name", name], cwd=ROOT, env=env,
+                                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            procs.append(workers[name])
+        with Client(address, timeout="60s") as client:
+            client.wait_for_workers(2, timeout=120)
+            camp = _campaign(tmp_path / "dask", 40, "--cluster", address)
+
+            def in_memory(dask_scheduler):  # type: ignore[no-untyped-def]
+                return sum(1 for k, ts in dask_scheduler.tasks.items() if str(k).startswith("f18-run")
+                           and ts.state == "memory")
+
+            t_end = time.monotonic() + 300
+            while client.run_on_scheduler(in_memory) < 6 and time.monotonic() < t_end and camp.poll() is None:
+                time.sleep(0.05)
+            assert camp.poll() is None, "the campaign ended before a worker could be killed"
+            workers["a"].kill()  # SIGKILL: no goodbye to the scheduler
+            workers["a"].wait()
+            out, err = camp.communicate(timeout=900)
+        assert camp.returncode == 0, err
+        summary = json.loads((tmp_path / "dask" / "summary.json").read_text())
+        assert summary["runs"] == 40 and summary["cluster"]["computed_now"] == 40
+        assert summary["cluster"]["retried"] >= 1, summary["cluster"]  # a run worker a held went to worker b
+        assert (tmp_path / "dask" / "campaign.csv").read_text() == _pool_csv(tmp_path, 40)
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+
+
+def test_an_interrupted_campaign_resumes_with_only_the_missing_runs(tmp_path):
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "dask"
+    camp = _campaign(out, 40, "--cluster", "local:1", start_new_session=True)
+    t_end = time.monotonic() + 300
+    while not list((out / "results").glob("part-*.parquet")) and time.monotonic() < t_end and camp.poll() is None:
+        time.sleep(0.05)
+    assert camp.poll() is None, "the campaign ended before it could be interrupted"
+    os.killpg(camp.pid, signal.SIGKILL)  # the campaign and its local workers, at once: a killed job
+    camp.communicate(timeout=60)
+    on_disk = sum(pq.read_table(p).num_rows for p in (out / "results").glob("part-*.parquet"))
+    assert 0 < on_disk < 40
+    again = _campaign(out, 40, "--cluster", "local:2", "--resume")
+    _, err = again.communicate(timeout=900)
+    assert again.returncode == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["cluster"]["computed_now"] == 40 - on_disk and summary["cluster"]["from_earlier"] == on_disk
+    assert (out / "campaign.csv").read_text() == _pool_csv(tmp_path, 40)
+    # another campaign's arguments are refused there, naming what differs; nothing is computed
+    other = _campaign(out, 40, "--cluster", "local:1", "--resume", "--seed", "2")
+    _, err = other.communicate(timeout=120)
+    assert other.returncode == 2 and "holds another campaign" in err
