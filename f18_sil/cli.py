@@ -123,7 +123,8 @@ def _campaign_csv(runs: list[dict[str, Any]], names: list[str]) -> str:
                                                              "why"])
     for r in runs:
         m = r["metrics"]
-        w.writerow([r["index"], r["end_state"], int(r["accepted"])] + [f"{r['factors'][n]:.6f}" for n in names]
+        w.writerow([r["index"], r["end_state"], int(r["accepted"])]
+                   + [str(v) if isinstance(v := r["factors"][n], int) else f"{v:.6f}" for n in names]
                    + [f"{v:.6g}" for v in m["max_abs_error_ft"] + m["final_abs_error_ft"]
                       + m["max_abs_deflection_deg"]]
                    + [f"{m['max_thrust_lbf']:.6g}", f"{m['max_abs_beta_deg']:.6g}", f"{m['t_final_s']:.4f}",
@@ -131,23 +132,26 @@ def _campaign_csv(runs: list[dict[str, Any]], names: list[str]) -> str:
     return buf.getvalue()
 
 
-def _campaign_identity(args: argparse.Namespace, scen: Any, spec: Any) -> dict[str, Any]:
+def _campaign_identity(args: argparse.Namespace, scen: Any, spec: Any, cf: Any = None) -> dict[str, Any]:
     """What makes two campaigns the same one (``--resume`` continues only that): the resolved scenario and the
     draw's definition."""
+    if cf is not None:
+        return {"scenario": scen.resolved, "runs": cf.runs, "seed": cf.seed, "sampling": cf.sampling,
+                "dispersions": [d.__dict__ for d in cf.dims], "coefficients": [d.name for d in cf.dims]}
     names = list(spec.coefficients) or list(scen.resolved["uncertainty"]["coefficients"])
     return {"scenario": scen.resolved, "runs": spec.runs, "seed": spec.seed, "factor_range": list(spec.factor_range),
             "coefficients": names}
 
 
-def _cluster_campaign(args: argparse.Namespace, scen: Any, spec: Any) -> int:
+def _cluster_campaign(args: argparse.Namespace, scen: Any, spec: Any, cf: Any = None) -> int:
     """``campaign --cluster``: results streamed to DIR/results as they complete; ``--resume`` computes only the
     missing runs of the same campaign. DIR is new (or empty), or, with --resume, a campaign folder of ours."""
-    from f18_sil.cluster import RESULTS, SPEC_FILE, ResultStore, run_on_cluster
+    from f18_sil.cluster import RESULTS, SPEC_FILE, ResultStore, design_task, file_task, run_on_cluster
     from f18_sil.core.campaign import summarize, summary_table
     from f18_sil.core.errors import F18SilError
     from f18_sil.core.safe_io import OutputDir, _read_marker, check_path_text, files_below, write_marker
 
-    ident = _campaign_identity(args, scen, spec)
+    ident = _campaign_identity(args, scen, spec, cf)
     names = tuple(ident["coefficients"])
     out = check_path_text(args.out, "--out")
     try:
@@ -185,9 +189,17 @@ def _cluster_campaign(args: argparse.Namespace, scen: Any, spec: Any) -> int:
                                                      and not f.startswith(".")))
 
     try:
+        if cf is not None:
+            from f18_sil.core.campaign import file_runs
+
+            task, common = file_task, (scen.resolved, scen.config.truth, is_turn)
+            items: list[tuple[int, Any]] = [(i, (values, over)) for i, values, over in file_runs(cf)]
+        else:
+            task, common = design_task, (scen.config, is_turn, spec.seed, names, spec.factor_range)
+            items = [(i, None) for i in range(spec.runs)]
         with _bar(spec.runs, "campaign", "runs", args) as bar:
-            info = run_on_cluster(scen.config, is_turn, spec.seed, spec.runs, names, spec.factor_range,
-                                  args.cluster, store, lambda done, _total: bar.update(done))
+            info = run_on_cluster(task, common, items, spec.runs, args.cluster, store,
+                                  lambda done, _total: bar.update(done), key=f"f18-run-{spec.seed}")
     except KeyboardInterrupt:
         own_files()
         print(f"f18-sil campaign: interrupted; {len(store.rows())} of {spec.runs} runs are in {out / RESULTS}: "
@@ -200,6 +212,8 @@ def _cluster_campaign(args: argparse.Namespace, scen: Any, spec: Any) -> int:
         return EXIT_ABORTED
     rows = [r for _, r in sorted(store.rows().items())]
     s = summarize(rows, names, spec, info["workers"], info["wall_s"], 0.0, scen.config.duration_s)
+    if cf is not None:
+        s.update(sampling=cf.sampling, factor_range=None, dispersions=[d.__dict__ for d in cf.dims])
     s["cluster"] = {"address": args.cluster, "computed_now": info["computed"], "from_earlier": spec.runs -
                     info["computed"], "retried": info["retried"], "connect_s": info["t_connect_s"]}
     try:
@@ -224,14 +238,29 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     from f18_sil.core.campaign import CampaignSpec, run_campaign, summary_table
     from f18_sil.core.errors import F18SilError, ScenarioError
 
+    cf = None
     try:
         # a cluster campaign streams into its folder and checks it itself (--resume continues one of ours)
         out_dir = None if args.cluster else _out_dir(args.out, args.overwrite, "campaign")
-        scen = sc.load(args.scenario, args.set, "multirate")
+        if args.file:
+            given = [o for o, v in (("SCENARIO", args.scenario), ("--runs", args.runs), ("--seed", args.seed),
+                                    ("--set", args.set), ("--coefficients", args.coefficients),
+                                    ("--factor-range", args.factor_range), ("--launch", args.launch)) if v]
+            if given:
+                raise ScenarioError(f"--file holds the campaign: {', '.join(given)} may not be given beside it")
+            from f18_sil.core.dispersion import load_campaign_file
+
+            cf, scen = load_campaign_file(args.file)
+            args.seed = cf.seed
+        else:
+            if not args.scenario or args.runs is None:
+                raise ScenarioError("SCENARIO and --runs are needed (or --file CAMPAIGN.yaml)")
+            scen = sc.load(args.scenario, args.set, "multirate")
         from f18_sil.core.preflight import check_reference
 
         check_reference(scen.config)
-        spec = CampaignSpec(runs=args.runs, seed=args.seed, factor_range=tuple(args.factor_range),
+        spec = CampaignSpec(runs=cf.runs if cf else args.runs, seed=cf.seed if cf else (args.seed or 1),
+                            factor_range=tuple(args.factor_range or (0.3, 1.7)),
                             coefficients=tuple(args.coefficients or ()), workers=args.workers)
         bad = [c for c in spec.coefficients if c not in sc.AERO_COEFFICIENTS]
         if bad:
@@ -256,7 +285,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         print(f"f18-sil campaign: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     if args.cluster:
-        return _cluster_campaign(args, scen, spec)
+        return _cluster_campaign(args, scen, spec, cf)
 
     is_turn = scen.resolved["maneuver"]["type"] == "turn"
     names = tuple(scen.resolved["uncertainty"]["coefficients"])
@@ -268,9 +297,14 @@ def cmd_campaign(args: argparse.Namespace) -> int:
 
                     res = run_graph_campaign(args.scenario, args.set, args.node, is_turn, spec, names, tmp / "bags",
                                              scen.config.duration_s, lambda done, _total: bar.update(done))
+                elif cf is not None:
+                    from f18_sil.core.campaign import run_file_campaign
+
+                    res = run_file_campaign(cf, scen, spec.workers, lambda done, _total: bar.update(done))
                 else:
                     res = run_campaign(scen.config, is_turn, spec, names, lambda done, _total: bar.update(done))
             s = res["summary"]
+            (tmp / "campaign.json").write_text(json.dumps(_campaign_identity(args, scen, spec, cf), indent=1))
             (tmp / "scenario.resolved.yaml").write_text(yaml.safe_dump(scen.resolved, sort_keys=False))
             (tmp / "campaign.csv").write_text(_campaign_csv(res["runs"], s["coefficients"]))
             (tmp / "summary.json").write_text(json.dumps(s, indent=2))
@@ -329,10 +363,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     ca = sub.add_parser("campaign", help="Monte-Carlo uncertainty campaign: N runs, each with its own design-model "
                                          "error (compiled kernel, one process per core)")
-    ca.add_argument("scenario", help=SCENARIO_HELP)
-    ca.add_argument("--runs", type=int, required=True, help="number of runs N")
-    ca.add_argument("--seed", type=int, default=1, help="run i draws from default_rng([seed, i]) (default 1)")
-    ca.add_argument("--factor-range", type=float, nargs=2, default=(0.3, 1.7), metavar=("LO", "HI"),
+    ca.add_argument("scenario", nargs="?", default=None, help=SCENARIO_HELP + " (not with --file)")
+    ca.add_argument("--file", default=None, metavar="CAMPAIGN.yaml",
+                    help="a campaign file: the scenario, the keys that vary (dispersions) and the sampling "
+                         "(monte_carlo, latin_hypercube, sobol); f18_sil/core/dispersion.py documents it")
+    ca.add_argument("--runs", type=int, default=None, help="number of runs N")
+    ca.add_argument("--seed", type=int, default=None, help="run i draws from default_rng([seed, i]) (default 1)")
+    ca.add_argument("--factor-range", type=float, nargs=2, default=None, metavar=("LO", "HI"),
                     help="each coefficient's factor is uniform in [LO, HI] (default 0.3 1.7)")
     ca.add_argument("--coefficients", nargs="+", default=None,
                     help="coefficients to perturb (default: the scenario's uncertainty.coefficients)")
@@ -557,6 +594,11 @@ def main(argv: list[str] | None = None) -> int:
 
     if argv is None:  # the command's own process: SIGTERM unwinds as SIGINT does (temporary folders removed)
         signal.signal(signal.SIGTERM, _terminate)
+    rest = sys.argv[1:] if argv is None else argv
+    if rest[:2] == ["campaign", "rerun"]:  # one run of a campaign alone (f18_sil/rerun.py)
+        from f18_sil.rerun import main as rerun_main
+
+        return rerun_main(rest[2:])
     ap = build_parser()
     try:
         args = ap.parse_args(argv)

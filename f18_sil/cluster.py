@@ -115,16 +115,27 @@ class ResultStore:
         self._t_flush = time.monotonic()
 
 
-def _run_task(base: Any, is_turn: bool, seed: int, index: int, names: tuple[str, ...],
-              factor_range: tuple[float, float]) -> dict[str, Any]:
-    """One run on a worker (the compiled kernel loaded from the worker's cache at its first run)."""
+def _with_worker(row: dict[str, Any]) -> dict[str, Any]:
     from distributed import get_worker
 
-    from f18_sil.core.campaign import run_one
-
-    row = run_one(base, is_turn, seed, index, names, factor_range)
     row["worker"] = get_worker().address
     return row
+
+
+def design_task(common: tuple, index: int, _extra: Any = None) -> dict[str, Any]:
+    """Run ``index`` of a campaign of design-model factors (f18_sil.core.campaign.run_one) on a worker."""
+    from f18_sil.core.campaign import run_one
+
+    base, is_turn, seed, names, factor_range = common
+    return _with_worker(run_one(base, is_turn, seed, index, names, factor_range))
+
+
+def file_task(common: tuple, index: int, extra: tuple) -> dict[str, Any]:
+    """Run ``index`` of a campaign file (f18_sil.core.campaign.run_dispersed) on a worker."""
+    from f18_sil.core.campaign import run_dispersed
+
+    resolved, truth, is_turn = common
+    return _with_worker(run_dispersed(resolved, truth, is_turn, index, *extra))
 
 
 def _retried(client: Any, keys: list[str]) -> int:
@@ -142,16 +153,16 @@ def _retried(client: Any, keys: list[str]) -> int:
         return -1
 
 
-def run_on_cluster(base: Any, is_turn: bool, seed: int, runs: int, names: tuple[str, ...],
-                   factor_range: tuple[float, float], cluster: str, store: ResultStore,
-                   progress: Any = None) -> dict[str, Any]:
-    """The runs of the campaign not yet in ``store``, on the cluster; returns {"computed": n, "retried": n,
-    "workers": n, "wall_s": s, "t_connect_s": s}. Every result is in ``store`` (flushed) when it returns."""
+def run_on_cluster(task: Any, common: tuple, items: list[tuple[int, Any]], runs: int, cluster: str,
+                   store: ResultStore, progress: Any = None, key: str = "f18-run") -> dict[str, Any]:
+    """The runs of ``items`` ((index, extra) pairs) not yet in ``store``, as ``task(common, index, extra)`` on the
+    cluster (``common`` sent to every worker once); returns {"computed": n, "retried": n, "workers": n,
+    "wall_s": s, "t_connect_s": s}. Every result is in ``store`` (flushed) when it returns."""
     from distributed import Client, LocalCluster, as_completed
 
     kind, arg = parse_cluster(cluster)
     done = set(store.rows())
-    todo = [i for i in range(runs) if i not in done]
+    todo = [(i, extra) for i, extra in items if i not in done]
     t0 = time.perf_counter()
     local = LocalCluster(n_workers=arg, threads_per_worker=1, processes=True, dashboard_address=None) \
         if kind == "local" else None
@@ -159,9 +170,8 @@ def run_on_cluster(base: Any, is_turn: bool, seed: int, runs: int, names: tuple[
         with Client(local if local is not None else arg, timeout="30s") as client:
             t_connect = time.perf_counter() - t0
             n_workers = len(client.scheduler_info().get("workers", {}))
-            base_f = client.scatter(base, broadcast=True)
-            futures = [client.submit(_run_task, base_f, is_turn, seed, i, names, factor_range,
-                                     key=f"f18-run-{seed}-{i}", pure=False) for i in todo]
+            common_f = client.scatter([common], broadcast=True)[0]  # one object (a tuple would be split)
+            futures = [client.submit(task, common_f, i, extra, key=f"{key}-{i}", pure=False) for i, extra in todo]
             n = 0
             try:
                 for fut in as_completed(futures):

@@ -66,6 +66,78 @@ def run_one(base: ClosedLoopConfig, is_turn: bool, seed: int, index: int, names:
             "wall_s": time.perf_counter() - t0}
 
 
+def run_dispersed(resolved: dict[str, Any], truth: Any, is_turn: bool, index: int, values: dict[str, Any],
+                  over: dict[str, Any]) -> dict[str, Any]:
+    """One run of a campaign file (f18_sil.core.dispersion): the base scenario with run ``index``'s keys
+    ``over``; the row as run_one's, its dimension values under ``factors``."""
+    from f18_sil.core.dispersion import scenario_of_run
+
+    cfg = scenario_of_run(resolved, truth, over).config
+    t0 = time.perf_counter()
+    res = simulate(cfg, "multirate", "fast")
+    m = metrics_of_run(res)
+    rng_deg = deflection_range_deg(res.delta_rad)
+    ok, why = accepted(m, rng_deg, is_turn)
+    return {"index": index, "factors": values, "overrides": over,
+            "end_state": "ABORTED" if res.diverged else "COMPLETED", "reason": res.reason, "metrics": m,
+            "delta_range_deg": rng_deg, "accepted": ok, "why": why, "wall_s": time.perf_counter() - t0}
+
+
+def file_runs(cf: Any) -> list[tuple[int, dict[str, Any], dict[str, Any]]]:
+    """(index, dimension values, scenario keys) of every run of a campaign file."""
+    from f18_sil.core.dispersion import overrides, run_values, samples
+
+    u = samples(cf)
+    out = []
+    for i in range(cf.runs):
+        values = run_values(cf, u[i], i)
+        out.append((i, values, overrides(cf, values)))
+    return out
+
+
+def _init_file_worker(resolved: dict[str, Any], truth: Any, is_turn: bool) -> None:
+    from f18_sil.core.closed_loop import compiled_loop
+
+    compiled_loop()
+    _WORKER.update(resolved=resolved, truth=truth, is_turn=is_turn)
+
+
+def _file_work(item: tuple[int, dict[str, Any], dict[str, Any]]) -> dict[str, Any]:
+    w = _WORKER
+    return run_dispersed(w["resolved"], w["truth"], w["is_turn"], item[0], item[1], item[2])
+
+
+def run_file_campaign(cf: Any, scen: Any, workers: int = 0, progress: Any = None) -> dict[str, Any]:
+    """Every run of a campaign file on a process pool of this machine; {"runs": [...], "summary": {...}}."""
+    from f18_sil.core.closed_loop import compiled_loop
+
+    is_turn = scen.resolved["maneuver"]["type"] == "turn"
+    items = file_runs(cf)
+    workers = workers or (os.cpu_count() or 1)
+    t0 = time.perf_counter()
+    compiled_loop()
+    t_compile = time.perf_counter() - t0
+    results: list[dict[str, Any]] = []
+    t1 = time.perf_counter()
+    if workers == 1:
+        for it in items:
+            results.append(run_dispersed(scen.resolved, scen.config.truth, is_turn, *it))
+            if progress:
+                progress(len(results), cf.runs)
+    else:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_init_file_worker,
+                                 initargs=(scen.resolved, scen.config.truth, is_turn)) as pool:
+            for r in pool.map(_file_work, items, chunksize=max(1, min(16, cf.runs // (4 * workers)))):
+                results.append(r)
+                if progress:
+                    progress(len(results), cf.runs)
+    spec = CampaignSpec(runs=cf.runs, seed=cf.seed, workers=workers)
+    s = summarize(results, tuple(d.name for d in cf.dims), spec, workers, time.perf_counter() - t1, t_compile,
+                  scen.config.duration_s)
+    s.update(sampling=cf.sampling, factor_range=None, dispersions=[d.__dict__ for d in cf.dims])
+    return {"runs": results, "summary": s}
+
+
 _WORKER: dict[str, Any] = {}
 
 
@@ -132,18 +204,79 @@ def summarize(results: list[dict[str, Any]], names: tuple[str, ...], spec: Campa
         "max_deflection_deg": {"p50": _pct(defl, 50), "p95": _pct(defl, 95), "max": max(defl, default=math.nan)},
         "worst_run": None if worst is None else {"index": worst["index"], "factors": worst["factors"]},
         "not_accepted": [{"index": r["index"], "why": r["why"]} for r in results if not r["accepted"]][:50],
+        "accepted_ci95": clopper_pearson(len(acc), n),
+        "metrics": metric_percentiles(completed),
+        "worst_runs": worst_runs(completed),
         "workers": workers, "wall_s": wall_s, "compile_or_load_s": compile_s,
         "runs_per_min": 60.0 * n / wall_s if wall_s > 0 else math.nan,
         "simulated_s_per_wall_s": n * duration_s / wall_s if wall_s > 0 else math.nan,
     }
 
 
+def clopper_pearson(k: int, n: int, level: float = 0.95) -> list[float]:
+    """The exact (Clopper-Pearson) two-sided confidence interval of a proportion k / n, [lo, hi]."""
+    if n == 0:
+        return [math.nan, math.nan]
+    from scipy.stats import beta
+
+    a = (1.0 - level) / 2.0
+    lo = 0.0 if k == 0 else float(beta.ppf(a, k, n - k + 1))
+    hi = 1.0 if k == n else float(beta.ppf(1.0 - a, k + 1, n - k))
+    return [lo, hi]
+
+
+#: the metrics a campaign summarizes, with their components
+SUMMARY_METRICS = (("max_abs_error_ft", "xyz"), ("final_abs_error_ft", "xyz"), ("rms_error_ft", "xyz"),
+                   ("max_abs_deflection_deg", "are"), ("chatter_deg_per_s", "are"), ("max_thrust_lbf", ""),
+                   ("max_abs_beta_deg", ""), ("saturated_fraction", ""))
+
+
+def _components(r: dict[str, Any], key: str, comps: str) -> list[tuple[str, float]]:
+    v = r["metrics"].get(key)
+    if v is None:
+        return []
+    if comps:
+        return [(f"{key}[{c}]", float(x)) for c, x in zip(comps, v) if x is not None]
+    return [(key, float(v))] if isinstance(v, (int, float)) and not isinstance(v, bool) else []
+
+
+def metric_percentiles(completed: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
+    """p5, p50, p95, p99 and max of every metric component over the completed runs."""
+    cols: dict[str, list[float]] = {}
+    for r in completed:
+        for key, comps in SUMMARY_METRICS:
+            for name, v in _components(r, key, comps):
+                cols.setdefault(name, []).append(v)
+    return {name: {f"p{q}": _pct(v, q) for q in (5, 50, 95, 99)} | {"max": max(v)} for name, v in cols.items()}
+
+
+def worst_runs(completed: list[dict[str, Any]], n: int = 5) -> dict[str, list[dict[str, Any]]]:
+    """The ``n`` runs with the largest value of each metric component (index and value), worst first."""
+    out: dict[str, list[dict[str, Any]]] = {}
+    for key, comps in SUMMARY_METRICS:
+        vals: dict[str, list[tuple[float, int]]] = {}
+        for r in completed:
+            for name, v in _components(r, key, comps):
+                vals.setdefault(name, []).append((v, r["index"]))
+        for name, v in vals.items():
+            out[name] = [{"index": i, "value": x} for x, i in sorted(v, key=lambda t: (-t[0], t[1]))[:n]]
+    return out
+
+
 def summary_table(s: dict[str, Any]) -> str:
+    lo, hi = s.get("accepted_ci95") or (math.nan, math.nan)
+    if s.get("dispersions"):
+        what = ("dispersions (sampling)", f"{len(s['dispersions'])} keys ({s.get('sampling')}): "
+                                          + ", ".join(d["name"] for d in s["dispersions"][:8])
+                + (" ..." if len(s["dispersions"]) > 8 else ""))
+    else:
+        what = ("factor range, coefficients", f"[{s['factor_range'][0]:g}, {s['factor_range'][1]:g}] on "
+                                              f"{', '.join(s['coefficients'])}")
     rows = [
         ("runs (completed / accepted)", f"{s['runs']} ({s['completed']} / {s['accepted']}, "
-                                        f"{100 * s['accepted_fraction']:.1f}% accepted)"),
-        ("factor range, coefficients", f"[{s['factor_range'][0]:g}, {s['factor_range'][1]:g}] on "
-                                       f"{', '.join(s['coefficients'])}"),
+                                        f"{100 * s['accepted_fraction']:.1f}% accepted, 95% CI "
+                                        f"[{100 * lo:.1f}, {100 * hi:.1f}]%)"),
+        what,
         ("max |E_r| over x, y, z [ft]: p50 / p95 / max",
          "{p50:.4g} / {p95:.4g} / {max:.4g}".format(**s["max_error_ft"])),
         ("max |delta| over a, r, e [deg]: p50 / p95 / max",

@@ -98,6 +98,8 @@ UNCERTAINTY_KEYS = (
         hi=10.0),
     Key("inner_coefficients", "names", ["l_delta_a", "l_delta_r", "m_delta_e", "n_delta_a", "n_delta_r"],
         "the inner loop's nominal control derivatives that are scaled"),
+    Key("inner_factors", "numbers", [], "per-coefficient factors of the inner loop's nominal model, one per "
+        "uncertainty.inner_coefficients entry (empty: inner_factor for each)", "", lo=0.0, hi=10.0),
 )
 
 #: section -> its keys, in the order docs/SCENARIOS.md lists them (None: the top level)
@@ -342,14 +344,19 @@ def build(doc: dict[str, Any], truth: F18Params | None = None) -> Scenario:
             bad = [c for c in u[k] if c not in AERO_COEFFICIENTS]
             if bad:
                 raise ScenarioError(out_of_range(f"uncertainty.{k}", bad, f"names from {list(AERO_COEFFICIENTS)}"))
-        if u["factors"]:  # one factor per coefficient (a campaign run's draw)
-            if len(u["factors"]) != len(u["coefficients"]):
-                raise ScenarioError(out_of_range("uncertainty.factors", f"{len(u['factors'])} factors",
-                                                 f"one per uncertainty.coefficients entry ({len(u['coefficients'])})"))
+        for fk, ck in (("factors", "coefficients"), ("inner_factors", "inner_coefficients")):
+            if u[fk] and len(u[fk]) != len(u[ck]):  # one factor per coefficient (a campaign run's draw)
+                raise ScenarioError(out_of_range(f"uncertainty.{fk}", f"{len(u[fk])} factors",
+                                                 f"one per uncertainty.{ck} entry ({len(u[ck])})"))
+        if u["factors"]:
             nominal_outer = truth.scaled_each({c: float(f) for c, f in zip(u["coefficients"], u["factors"])})
         else:
             nominal_outer = truth.scaled(float(u["factor"]), u["coefficients"])
-        nominal_inner = truth.scaled(float(u["inner_factor"]), u["inner_coefficients"])
+        if u["inner_factors"]:
+            nominal_inner = truth.scaled_each({c: float(f) for c, f in zip(u["inner_coefficients"],
+                                                                            u["inner_factors"])})
+        else:
+            nominal_inner = truth.scaled(float(u["inner_factor"]), u["inner_coefficients"])
         o, i = r["outer"], r["inner"]
         outer = OuterGains(k_v0=float(o["k_v0"]), k_v1=float(o["k_v1"]), k_v2=float(o["k_v2"]),
                            k_b0=float(o["k_b0"]), K1=float(o["K1"]), K2=float(o["K2"]),

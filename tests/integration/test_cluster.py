@@ -107,3 +107,37 @@ def test_an_interrupted_campaign_resumes_with_only_the_missing_runs(tmp_path):
     other = _campaign(out, 40, "--cluster", "local:1", "--resume", "--seed", "2")
     _, err = other.communicate(timeout=120)
     assert other.returncode == 2 and "holds another campaign" in err
+
+
+def test_a_campaign_file_runs_the_same_on_the_pool_and_the_cluster_and_any_run_reruns_alone(tmp_path):
+    """A campaign file (Latin hypercube over per-coefficient design and inner factors, the actuator lag, the
+    command delay and the turbulence seed): the process pool and a local Dask cluster give the same campaign.csv;
+    ``campaign rerun`` reproduces a run from the campaign's record, in-process and through the graph."""
+    import csv
+
+    (tmp_path / "c.yaml").write_text(
+        "scenario: paper-fc1-turn\nset: [duration_s=12]\nruns: 6\nseed: 3\nsampling: latin_hypercube\n"
+        "dispersions:\n  - {key: uncertainty.factors, range: [0.3, 1.7]}\n"
+        "  - {key: uncertainty.inner_factors, range: [0.8, 1.2]}\n  - {key: actuators.lag_s, range: [0.0, 0.05]}\n"
+        "  - {key: rates.command_delay_steps, range: [0, 2]}\n  - {key: turbulence.seed, seed: true}\n")
+    out = {}
+    for name, extra in (("pool", ["--workers", "2"]), ("dask", ["--cluster", "local:2"])):
+        r = subprocess.run([sys.executable, "-m", "f18_sil.cli", "campaign", "--file", str(tmp_path / "c.yaml"),
+                            "--out", str(tmp_path / name), "--quiet", *extra], capture_output=True, text=True,
+                           timeout=600, cwd=ROOT)
+        assert r.returncode == 0, r.stderr
+        out[name] = (tmp_path / name / "campaign.csv").read_text()
+    assert out["pool"] == out["dask"]
+    rows = list(csv.DictReader(out["pool"].splitlines()))
+    assert len({r["factor_turbulence.seed"] for r in rows}) == 6  # each run its own gusts
+    assert len({r["factor_rates.command_delay_steps"] for r in rows}) > 1
+    summary = json.loads((tmp_path / "pool" / "summary.json").read_text())
+    assert summary["sampling"] == "latin_hypercube" and len(summary["dispersions"]) == 6 + 5 + 3
+    lo, hi = summary["accepted_ci95"]
+    assert 0.0 <= lo <= summary["accepted_fraction"] <= hi <= 1.0
+    worst = summary["worst_runs"]["max_abs_error_ft[y]"][0]
+    assert float(rows[worst["index"]]["max_abs_error_y_ft"]) == float(f"{worst['value']:.6g}")
+    for extra in (["--out", str(tmp_path / "again")], ["--launch", "--bag-dir", str(tmp_path / "bags")]):
+        r = subprocess.run([sys.executable, "-m", "f18_sil.cli", "campaign", "rerun", str(tmp_path / "pool"), "--run",
+                            str(worst["index"]), *extra], capture_output=True, text=True, timeout=600, cwd=ROOT)
+        assert r.returncode == 0 and "the campaign row, to its printed digits" in r.stdout, r.stdout + r.stderr

@@ -1,0 +1,89 @@
+"""Campaign files (f18_sil.core.dispersion): the samplers' designs, each dimension's mapping to its scenario key,
+run i's keys as a scenario, the exact binomial interval of the summary, and bad files refused naming the field."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from f18_sil.core import scenario as sc
+from f18_sil.core.campaign import clopper_pearson
+from f18_sil.core.dispersion import load_campaign_file, overrides, run_values, samples, scenario_of_run, set_items
+from f18_sil.core.errors import ScenarioError
+
+BASE = {"scenario": "paper-fc1-turn", "set": ["duration_s=12"], "runs": 16, "seed": 3,
+        "dispersions": [{"key": "uncertainty.factors", "range": [0.3, 1.7]},
+                        {"key": "actuators.lag_s", "range": [0.0, 0.05]},
+                        {"key": "rates.command_delay_steps", "range": [0, 2]},
+                        {"key": "turbulence.seed", "seed": True}]}
+
+
+def _file(tmp_path, **change):  # type: ignore[no-untyped-def]
+    p = tmp_path / "c.yaml"
+    p.write_text(yaml.safe_dump({**BASE, **change}))
+    return load_campaign_file(str(p))
+
+
+@pytest.mark.parametrize("sampling", ["monte_carlo", "latin_hypercube", "sobol"])
+def test_samples_are_seeded_in_the_unit_cube_and_stratified_as_their_design(tmp_path, sampling):
+    cf, _ = _file(tmp_path, sampling=sampling)
+    u = samples(cf)
+    assert u.shape == (16, 6 + 3) and np.all((u >= 0) & (u < 1))
+    np.testing.assert_array_equal(u, samples(cf))  # the same seed, the same design
+    strata = np.floor(u * 16).astype(int)
+    if sampling == "latin_hypercube":  # one sample in each of the 16 strata of every dimension
+        assert all(sorted(strata[:, j]) == list(range(16)) for j in range(u.shape[1]))
+    if sampling == "sobol":  # 16 = 2^4 points of a scrambled net: balanced in every dimension's halves and quarters
+        assert all(np.bincount(np.floor(u[:, j] * 4).astype(int), minlength=4).tolist() == [4] * 4
+                   for j in range(u.shape[1]))
+    if sampling == "monte_carlo":  # run i is drawn alone: it does not depend on the number of runs
+        cf8, _ = _file(tmp_path, sampling=sampling, runs=8)
+        np.testing.assert_array_equal(samples(cf8), u[:8])
+
+
+def test_run_values_map_each_dimension_to_its_key(tmp_path):
+    cf, scen = _file(tmp_path)
+    u = np.array([0.0] * 6 + [0.5, 0.999999, 0.3])
+    v = run_values(cf, u, 4)
+    assert all(v[f"uncertainty.factors[{c}]"] == 0.3 for c in scen.resolved["uncertainty"]["coefficients"])
+    assert v["actuators.lag_s"] == 0.025 and v["rates.command_delay_steps"] == 2
+    assert v["turbulence.seed"] == run_values(cf, u, 4)["turbulence.seed"] != run_values(cf, u, 5)["turbulence.seed"]
+    counts = np.bincount([run_values(cf, np.r_[np.zeros(6), 0.0, x, 0.0], 0)["rates.command_delay_steps"]
+                          for x in np.linspace(0, 1, 300, endpoint=False)])
+    assert counts.tolist() == [100, 100, 100]  # lo..hi, each integer equally likely
+    over = overrides(cf, v)
+    assert over["uncertainty.factors"] == [0.3] * 6 and list(over)[0] == "uncertainty.factors"
+    # as a scenario: the same design model the keys say, the base's trim; and as --set items, read back exactly
+    cfg = scenario_of_run(scen.resolved, scen.config.truth, over).config
+    assert cfg.nominal_outer.C_Lalpha == 0.3 * cfg.truth.C_Lalpha and cfg.surface_limits.lag_s == 0.025
+    again = sc.load("paper-fc1-turn", ["duration_s=12", *set_items(over)]).config
+    assert again.nominal_outer == cfg.nominal_outer and again.rates.command_delay_steps == 2
+
+
+@pytest.mark.parametrize("change, field", [
+    ({"runs": 0}, "campaign file: runs"),
+    ({"sampling": "halton"}, "campaign file: sampling"),
+    ({"dispersions": [{"key": "params.m_alpha", "range": [0, 1]}]}, "dispersions[0].key"),
+    ({"dispersions": [{"key": "actuators.lag_s", "range": [0.0, 2.0]}]}, "dispersions[0].range"),
+    ({"dispersions": [{"key": "rates.command_delay_steps", "range": [0, 1.5]}]}, "dispersions[0].range"),
+    ({"dispersions": [{"key": "outer.nope", "range": [0, 1]}]}, "dispersions[0].key"),
+    ({"dispersions": [{"key": "actuators.lag_s", "seed": True}]}, "dispersions[0].seed"),
+    ({"extra": 1}, "unknown key(s) ['extra']"),
+])
+def test_bad_campaign_files_are_refused_naming_the_field(tmp_path, change, field):
+    with pytest.raises(ScenarioError, match=field.replace("[", r"\[").replace("]", r"\]").replace("(", r"\(")
+                       .replace(")", r"\)")):
+        _file(tmp_path, **change)
+
+
+def test_clopper_pearson_against_its_closed_forms():
+    # k = 0: the upper limit solves (1 - p)^n = alpha/2; k = n: the lower limit solves p^n = alpha/2
+    lo, hi = clopper_pearson(0, 10)
+    assert lo == 0.0 and math.isclose(hi, 1 - 0.025 ** (1 / 10), rel_tol=1e-12)
+    lo, hi = clopper_pearson(20, 20)
+    assert hi == 1.0 and math.isclose(lo, 0.025 ** (1 / 20), rel_tol=1e-12)
+    lo, hi = clopper_pearson(50, 100)
+    assert lo < 0.5 < hi and math.isclose(lo, 1 - hi, rel_tol=1e-12)  # symmetric about one half
