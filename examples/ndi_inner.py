@@ -89,8 +89,11 @@ class NdiInner(Node):
         self.ready_timer = self.create_timer(0.05, self.say_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def say_ready(self) -> None:
-        """Ready once every input has a publisher and surface_cmd has its readers (the plant, the recorder)."""
-        if all(sub.get_publisher_count() >= 1 for sub in self.subs) and self.pub.get_subscription_count() >= 2:
+        """Ready once every input has a publisher and surface_cmd has matched every reader the graph shows (the
+        plant's and the recorder's, at least two)."""
+        readers = len(self.get_subscriptions_info_by_topic(self.pub.topic_name))
+        if (all(sub.get_publisher_count() >= 1 for sub in self.subs)
+                and self.pub.get_subscription_count() >= max(2, readers)):
             body = {"role": "inner", "publishers": {self.pub.topic_name: publisher_gid(self.pub)}}
             self.ready_pub.publish(String(data=json.dumps(body)))
             self.ready_timer.cancel()

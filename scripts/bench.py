@@ -105,6 +105,67 @@ def batch_rows(n_runs: int, duration_s: float) -> list[dict]:
              "target": "1000 runs of the 80 s turn within 300 s"}]
 
 
+def _noop(i: int) -> int:
+    return i
+
+
+def cluster_rows(n_runs: int, duration_s: float, workers: int = 2) -> list[dict]:
+    """The campaign on the process pool and on a local Dask cluster of as many workers, the same runs (A/B in one
+    run), the cost per run, and the scheduler's overhead per task (trivial tasks through the same cluster)."""
+    import statistics
+    import tempfile
+
+    from distributed import Client, LocalCluster
+
+    from f18_sil.cluster import ResultStore, design_task, run_on_cluster
+    from f18_sil.core import scenario as sc
+    from f18_sil.core.campaign import CampaignSpec, run_campaign
+
+    scen = sc.load(CASE, [f"duration_s={duration_s}"])
+    names = tuple(scen.resolved["uncertainty"]["coefficients"])
+    spec = CampaignSpec(runs=n_runs, seed=1, workers=workers)
+    pool = run_campaign(scen.config, True, spec, names)
+    pool_wall = pool["summary"]["wall_s"]
+    with tempfile.TemporaryDirectory(prefix="f18-bench-cluster-") as d:
+        store = ResultStore(Path(d), names)
+        info = run_on_cluster(design_task, (scen.config, True, 1, names, spec.factor_range),
+                              [(i, None) for i in range(n_runs)], n_runs, f"local:{workers}", store)
+        got = store.rows()
+        keys = ("factors", "end_state", "metrics", "accepted", "why")  # all but the wall time and the worker
+        same = sorted(got) == list(range(n_runs)) and all(
+            {k: got[r["index"]][k] for k in keys} == {k: r[k] for k in keys}
+            for r in json.loads(json.dumps(pool["runs"])))
+        rows_c = list(got.values())
+    per_run = statistics.mean(r["wall_s"] for r in rows_c)
+    n_noop = 2000
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as lc, \
+            Client(lc) as client:
+        client.gather(client.map(_noop, range(100)))  # warm
+        t0 = time.perf_counter()
+        client.gather(client.map(_noop, range(n_noop), pure=False))
+        overhead = (time.perf_counter() - t0) / n_noop
+    loop_s = info["wall_s"] - info["t_connect_s"]
+    out = [{"stage": f"campaign of {n_runs} runs x {duration_s:g} s, process pool ({workers} workers)",
+            "wall_s": pool_wall, "runs_per_s": n_runs / pool_wall},
+           {"stage": f"the same on --cluster local:{workers}", "wall_s": info["wall_s"],
+            "of_which_cluster_start_s": info["t_connect_s"], "runs_per_s": n_runs / info["wall_s"],
+            "throughput_vs_pool": pool_wall / info["wall_s"],
+            "throughput_vs_pool_after_start": pool_wall / loop_s, "results_equal_the_pool": same,
+            "target": "at least 0.9 of the process pool's throughput"},
+           {"stage": "per run and per task", "run_wall_s_mean": per_run,
+            "scheduler_overhead_per_task_s": overhead, "trivial_tasks": n_noop}]
+    proj = {}
+    for n in (2, 16, 64, 256, 1024):
+        compute = 1e6 * per_run / n
+        sched = 1e6 * overhead  # the scheduler served the trivial tasks at 1/overhead per s
+        proj[f"{n} workers"] = max(compute, sched)
+    out.append({"stage": "projected: 10^6 runs", "wall_s_by_workers": proj,
+                "assumes": "each worker as fast as one here, and the scheduler no faster than it served the trivial "
+                           "tasks (it bounds the campaign once a run per worker takes less than the scheduler per "
+                           "task times the workers)"})
+    return out
+
+
 PINGPONG = r'''
 import sys, time, rclpy
 from rclpy.node import Node
@@ -541,10 +602,14 @@ def main() -> int:
                          "host steal (a VM shared with other tenants); default: run at once")
     ap.add_argument("--max-wait", type=float, default=600.0, metavar="S",
                     help="with --max-steal: the longest wait per row, then the row runs anyway (default 600)")
+    ap.add_argument("--cluster", action="store_true",
+                    help="only the campaign rows: the process pool against a local Dask cluster (--batch runs), "
+                         "into --out (default docs/bench_cluster.json)")
     ap.add_argument("--commands", action="store_true",
                     help="only the whole-command rows (simulate, launch, imports), into --out")
     args = ap.parse_args()
-    args.out = args.out or str(ROOT / "docs" / ("bench_commands.json" if args.commands else "bench.json"))
+    args.out = args.out or str(ROOT / "docs" / ("bench_commands.json" if args.commands else
+                                                "bench_cluster.json" if args.cluster else "bench.json"))
     if args.max_steal is not None and not 0.0 <= args.max_steal <= 100.0:
         ap.error(f"--max-steal = {args.max_steal:g} is out of range; allowed: [0, 100] (percent)")
     if not 0.0 <= args.max_wait <= 86400.0:
@@ -564,7 +629,9 @@ def main() -> int:
     import tempfile
 
     j0 = cpu_jiffies()
-    if args.commands:
+    if args.cluster:
+        rows = cluster_rows(args.batch, core_s)
+    elif args.commands:
         rows = command_rows_in_temp()
     else:
         rows = core_rows(core_s)

@@ -3,6 +3,7 @@
 
     python scripts/perf_doc.py [bench.json]
     python scripts/perf_doc.py --commands AFTER.json [BEFORE.json ...]   # whole commands, two versions side by side
+    python scripts/perf_doc.py --cluster docs/bench_cluster.json          # campaigns: process pool against Dask
 
 The reasoning around the sections is written by hand."""
 
@@ -63,7 +64,39 @@ def commands_section(paths: list[Path]) -> str:
     return "\n".join(L)
 
 
+def cluster_section(path: Path) -> str:
+    """The campaign rows of ``bench.py --cluster``: the process pool against a local Dask cluster, the cost per run
+    and per task, and what a 10^6-run campaign costs from them."""
+    b = json.loads(path.read_text())
+    pool, dask = b["rows"][0], b["rows"][1]
+    per, proj = b["rows"][2], b["rows"][3]
+    L = ["## Campaigns on Dask", "",
+         f"`python scripts/bench.py --cluster` on {b['date']} ({b['machine']}, host steal {b['host_steal_pct']:.1f}%): "
+         "the same runs on the process pool and on `--cluster local:2`, one after the other.", "",
+         "| | wall [s] | runs per s | against the pool |", "|---|---|---|---|",
+         f"| {pool['stage']} | {pool['wall_s']:.1f} | {pool['runs_per_s']:.2f} | 1 |",
+         f"| {dask['stage']} | {dask['wall_s']:.1f} (of which {dask['of_which_cluster_start_s']:.1f} s to start "
+         f"the cluster) | {dask['runs_per_s']:.2f} | {dask['throughput_vs_pool']:.3f} "
+         f"({dask['throughput_vs_pool_after_start']:.3f} once started) |", "",
+         f"Results equal the pool's, run by run: {dask['results_equal_the_pool']}. A run costs "
+         f"{per['run_wall_s_mean']:.3f} s of a worker on average; the scheduler's overhead is "
+         f"{1e3 * per['scheduler_overhead_per_task_s']:.2f} ms per task ({per['trivial_tasks']} trivial tasks "
+         "through the same cluster).", "",
+         "What 10^6 runs would take, from these two numbers (" + proj["assumes"] + "):", "",
+         "| workers | wall |", "|---|---|"]
+    for n, t in proj["wall_s_by_workers"].items():
+        L.append(f"| {n.split()[0]} | {t / 3600:.2f} h |")
+    return "\n".join(L)
+
+
 def main() -> int:
+    if len(sys.argv) > 2 and sys.argv[1] == "--cluster":
+        from docsection import replace_section
+
+        replace_section(ROOT / "docs" / "PERFORMANCE.md", "scripts/perf_doc.py --cluster",
+                        cluster_section(Path(sys.argv[2])))
+        print("wrote the Dask section of docs/PERFORMANCE.md")
+        return 0
     if len(sys.argv) > 2 and sys.argv[1] == "--commands":
         from docsection import replace_section
 

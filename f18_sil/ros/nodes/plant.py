@@ -183,9 +183,12 @@ class PlantNode(F18Node):
                     self._try_advance()  # with a command delay, the first steps need no command
             elif now - self._t_created > self.start_timeout_s:
                 need = {"reference", "outer", "inner", "recorder"} - self.ready_roles
+                unannounced = [s.topic for s in self._inputs if not self.announced.known(s.topic)]
                 self._finish("ABORTED", f"graph not connected within start_timeout_s = {self.start_timeout_s} s: "
                                         f"not ready: {sorted(need) or 'none'} (a node missing, or incompatible "
-                                        "QoS)")
+                                        "QoS)" + (f"; no publisher announced for {unannounced} (a ready message "
+                                                  "without its publishers' GIDs: docs/NODE_CONTRACT.md)"
+                                                  if unannounced and not need else ""))
             return
         if now >= self._next_scan:
             self._next_scan = now + self.SCAN_S
