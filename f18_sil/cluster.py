@@ -2,11 +2,12 @@
 worker processes on this machine) or ``--cluster tcp://HOST:PORT`` (a scheduler already running: on a batch system
 through dask-jobqueue, on Kubernetes, or ``dask scheduler`` / ``dask worker`` by hand).
 
-One task per run: run i is :func:`f18_sil.core.campaign.run_one` of index i, drawn from ``default_rng([seed, i])``,
-so its result is bit for bit the same on any engine and any number of workers. A worker that dies costs only the
-runs it held: the scheduler gives them to another worker (``distributed.scheduler.allowed-failures``), and the
-summary counts them (``retried``: the runs that were processing on more than one worker, from the scheduler's
-transition log).
+Run i is :func:`f18_sil.core.campaign.run_one` of index i, drawn from ``default_rng([seed, i])``, so its result is
+bit for bit the same on any engine and any number of workers; a task holds a few runs (up to 16, at least eight
+tasks per worker), which divides the scheduler's work and messages per run. A worker that dies costs only the tasks
+it held: the scheduler gives them to another worker (``distributed.scheduler.allowed-failures``), and the summary
+counts their runs (``retried``: the runs of tasks that were processing on more than one worker, from the
+scheduler's transition log).
 
 Results stream to disk as they complete: ``DIR/results/part-NNNNN.parquet`` (a Parquet dataset: one file per batch,
 each written whole and renamed into place, so that an interrupted campaign leaves only complete files), with each
@@ -138,26 +139,35 @@ def file_task(common: tuple, index: int, extra: tuple) -> dict[str, Any]:
     return _with_worker(run_dispersed(resolved, truth, is_turn, index, *extra))
 
 
-def _retried(client: Any, keys: list[str]) -> int:
-    """Runs the scheduler put into processing more than once (their worker died or left), from its transition log."""
-    def count(dask_scheduler: Any, keys: list[str]) -> int:  # type: ignore[no-untyped-def]
-        n = 0
+def _chunk(task: Any, common: tuple, batch: list[tuple[int, Any]]) -> list[dict[str, Any]]:
+    """A task of a few runs (the scheduler's work and the messages per run divided by their number)."""
+    return [task(common, i, extra) for i, extra in batch]
+
+
+def _retried(client: Any, keys: dict[str, int]) -> int:
+    """Runs of the tasks the scheduler put into processing more than once (their worker died or left), from its
+    transition log; ``keys``: task key -> its number of runs."""
+    def retried_keys(dask_scheduler: Any, keys: list[str]) -> list[str]:  # type: ignore[no-untyped-def]
+        out = []
         for k in keys:
             story = dask_scheduler.story(k)
-            n += sum(1 for t in story if len(t) > 2 and t[0] == k and t[2] == "processing") > 1
-        return n
+            if sum(1 for t in story if len(t) > 2 and t[0] == k and t[2] == "processing") > 1:
+                out.append(k)
+        return out
 
     try:
-        return int(client.run_on_scheduler(count, keys=keys))
+        return sum(keys[k] for k in client.run_on_scheduler(retried_keys, keys=list(keys)))
     except Exception:  # noqa: BLE001 - a count we cannot get is reported as unknown, never as zero
         return -1
 
 
 def run_on_cluster(task: Any, common: tuple, items: list[tuple[int, Any]], runs: int, cluster: str,
-                   store: ResultStore, progress: Any = None, key: str = "f18-run") -> dict[str, Any]:
+                   store: ResultStore, progress: Any = None, key: str = "f18-run",
+                   chunk: int = 0) -> dict[str, Any]:
     """The runs of ``items`` ((index, extra) pairs) not yet in ``store``, as ``task(common, index, extra)`` on the
-    cluster (``common`` sent to every worker once); returns {"computed": n, "retried": n, "workers": n,
-    "wall_s": s, "t_connect_s": s}. Every result is in ``store`` (flushed) when it returns."""
+    cluster (``common`` sent to every worker once), ``chunk`` runs per task (0: up to 16, at least eight tasks per
+    worker); returns {"computed": n, "retried": n, "workers": n, "wall_s": s, "t_connect_s": s, "runs_per_task":
+    n}. Every result is in ``store`` (flushed) when it returns."""
     from distributed import Client, LocalCluster, as_completed
 
     kind, arg = parse_cluster(cluster)
@@ -171,19 +181,23 @@ def run_on_cluster(task: Any, common: tuple, items: list[tuple[int, Any]], runs:
             t_connect = time.perf_counter() - t0
             n_workers = len(client.scheduler_info().get("workers", {}))
             common_f = client.scatter([common], broadcast=True)[0]  # one object (a tuple would be split)
-            futures = [client.submit(task, common_f, i, extra, key=f"{key}-{i}", pure=False) for i, extra in todo]
+            chunk = chunk or max(1, min(16, len(todo) // (8 * max(n_workers, 1))))
+            batches = [todo[j:j + chunk] for j in range(0, len(todo), chunk)]
+            futures = {client.submit(_chunk, task, common_f, b, key=f"{key}-{b[0][0]}-{len(b)}", pure=False): len(b)
+                       for b in batches}
             n = 0
             try:
-                for fut in as_completed(futures):
-                    store.add(fut.result())
-                    n += 1
+                for fut in as_completed(list(futures)):
+                    for row in fut.result():
+                        store.add(row)
+                        n += 1
                     if progress:
                         progress(len(done) + n, runs)
             finally:
                 store.flush()
-            retried = _retried(client, [f.key for f in futures])
+            retried = _retried(client, {f.key: m for f, m in futures.items()})
     finally:
         if local is not None:
             local.close()
     return {"computed": len(todo), "retried": retried, "workers": n_workers,
-            "wall_s": time.perf_counter() - t0, "t_connect_s": t_connect}
+            "wall_s": time.perf_counter() - t0, "t_connect_s": t_connect, "runs_per_task": chunk}

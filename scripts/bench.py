@@ -154,15 +154,16 @@ def cluster_rows(n_runs: int, duration_s: float, workers: int = 2) -> list[dict]
             "target": "at least 0.9 of the process pool's throughput"},
            {"stage": "per run and per task", "run_wall_s_mean": per_run,
             "scheduler_overhead_per_task_s": overhead, "trivial_tasks": n_noop}]
+    rpt = 16  # runs per task on a large cluster (f18_sil.cluster.run_on_cluster's cap)
     proj = {}
     for n in (2, 16, 64, 256, 1024):
         compute = 1e6 * per_run / n
-        sched = 1e6 * overhead  # the scheduler served the trivial tasks at 1/overhead per s
+        sched = 1e6 / rpt * overhead  # the scheduler served the trivial tasks at 1/overhead per s
         proj[f"{n} workers"] = max(compute, sched)
-    out.append({"stage": "projected: 10^6 runs", "wall_s_by_workers": proj,
-                "assumes": "each worker as fast as one here, and the scheduler no faster than it served the trivial "
-                           "tasks (it bounds the campaign once a run per worker takes less than the scheduler per "
-                           "task times the workers)"})
+    out.append({"stage": "projected: 10^6 runs", "wall_s_by_workers": proj, "runs_per_task": rpt,
+                "runs_per_task_here": info["runs_per_task"],
+                "assumes": "each worker as fast as one here, 16 runs per task, and the scheduler no faster than it "
+                           "served the trivial tasks"})
     return out
 
 

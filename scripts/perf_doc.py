@@ -82,7 +82,8 @@ def cluster_section(path: Path) -> str:
          f"{per['run_wall_s_mean']:.3f} s of a worker on average; the scheduler's overhead is "
          f"{1e3 * per['scheduler_overhead_per_task_s']:.2f} ms per task ({per['trivial_tasks']} trivial tasks "
          "through the same cluster).", "",
-         "What 10^6 runs would take, from these two numbers (" + proj["assumes"] + "):", "",
+         "What 10^6 runs would take, from these two numbers (" + proj["assumes"] + "; the larger of the runs' "
+         "time over the workers and the scheduler's time over the tasks):", "",
          "| workers | wall |", "|---|---|"]
     for n, t in proj["wall_s_by_workers"].items():
         L.append(f"| {n.split()[0]} | {t / 3600:.2f} h |")
