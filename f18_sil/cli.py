@@ -416,6 +416,9 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",
                     help="serve every topic live to Foxglove over its WebSocket protocol on 127.0.0.1:PORT (default "
                          "8765), from the recorder; with --real-time to watch at flight speed")
+    la.add_argument("--foxglove-wait", action="store_true",
+                    help="with --foxglove: start the run once a Foxglove client has subscribed (the plant waits "
+                         "up to start_timeout_s, --node-param start_timeout_s=S)")
     la.add_argument("--quiet", action="store_true", help="no progress bar (simulated time) on stderr")
     la.add_argument("--node", action="append", default=[], metavar="ROLE=PKG.MODULE:FUNCTION",
                     help="run ROLE (reference, outer or inner) with your node: a Python entry point, started as "

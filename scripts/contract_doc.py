@@ -82,8 +82,9 @@ of its publishers by full topic name:
 ```
 
 It says it when (1) each of its subscriptions has matched its publisher, (2) each of its lockstep publishers has
-matched the readers the graph shows (the plant and the recorder read every command), and (3) it has seen the ready of
-every role whose topics it reads (the plant's comes first: it announces itself at start-up). The plant starts the run
+matched the readers the graph shows (the plant and the recorder read every command), and (3) if it checks who sends
+its inputs (ours do), it has seen the ready of every role whose topics it reads (the plant announces itself first,
+at start-up). The plant starts the run
 on the ready of reference, outer, inner and recorder, after a settle time of 0.3 s.
 
 The GID is the publisher's 16-byte rmw GID as 32 hex digits: `rclcpp::PublisherBase::get_gid()` in C++,

@@ -236,7 +236,7 @@ class VerifiedSubscription:
         self.reader: GidReader | None = None
         self.checked = not unavailable()
         if self.checked:
-            # the reader first, so that a message reaches it no later than the subscription that wakes the executor
+            # the GID reader; the raw subscription below wakes the executor (a copy not in yet is waited for)
             self.reader = GidReader(node, msg_type, topic, qos)
         self._pending: collections.deque[tuple[str, bytes]] = collections.deque()
         self._held: list[tuple[str, bytes]] = []

@@ -53,7 +53,8 @@ class RunSetup:
 
 def prepare_run(scen: sc.Scenario, bag_root: Path, run_id: str | None = None, compression: str = "none",
                 engine: str = "fast", node_params: dict[str, Any] | None = None,
-                foxglove_port: int | None = None, nodes: dict[str, str] | None = None) -> RunSetup:
+                foxglove_port: int | None = None, nodes: dict[str, str] | None = None,
+                foxglove_wait: bool = False) -> RunSetup:
     from f18_sil.core.safe_io import OutputError
     from f18_sil.ros.rosparams import write_params_file
     from f18_sil.core.closed_loop import schedule_of
@@ -84,6 +85,7 @@ def prepare_run(scen: sc.Scenario, bag_root: Path, run_id: str | None = None, co
             # the recorder refuses to start below 1 MB free per simulated second (docs/PERFORMANCE.md: bag sizes)
             "expected_bag_bytes": int(cfg.duration_s * 1.0e6),
             "foxglove_port": foxglove_port,  # the recorder serves the live view (f18_sil.ros.liveview); None: off
+            "foxglove_wait": bool(foxglove_wait and foxglove_port),  # the recorder is ready once a client subscribed
             "verify_publishers": True,  # the recorder records only the publishers announced in this run
             # what runs each role (f18-<role>, a user's PKG.MODULE:FUNCTION, or "external"): in the bag's record
             "nodes": nodes or {r: f"f18-{r}" for r in ROLES if r != "recorder"},
@@ -549,6 +551,8 @@ def _check_launch_args(args: Any) -> tuple[sc.Scenario, tuple[str, ...], dict[st
     node_params = parse_node_params(getattr(args, "node_param", None) or [])
     if args.domain_id is not None and args.domain_id not in DOMAIN_IDS:
         raise sc.ScenarioError(f"--domain-id = {args.domain_id} is out of range; allowed: 1..101")
+    if getattr(args, "foxglove_wait", False) and getattr(args, "foxglove", None) is None:
+        raise sc.ScenarioError("--foxglove-wait needs --foxglove (it starts the run once a Foxglove client watches)")
     if getattr(args, "foxglove", None) is not None:
         from f18_sil.ros.liveview import check_port
 
@@ -677,7 +681,8 @@ def cmd_launch(args: Any) -> int:
             with domain_lease(args.domain_id) as domain:
                 setup = prepare_run(scen, bag_root, compression=args.compression, engine=args.engine,
                                     node_params=node_params, foxglove_port=getattr(args, "foxglove", None),
-                                    nodes={r: swaps.implementation(r) for r in ROLES if r != "recorder"})
+                                    nodes={r: swaps.implementation(r) for r in ROLES if r != "recorder"},
+                                    foxglove_wait=getattr(args, "foxglove_wait", False))
                 layout = ("composed" if args.composed else f"{'+'.join(group)} in one process, the others one "
                           "each" if group else "one process per node")
                 print(f"{setup.run_id}: ROS_DOMAIN_ID={domain}, bag {setup.bag_dir}, {layout}", flush=True)
@@ -688,7 +693,8 @@ def cmd_launch(args: Any) -> int:
                     print(external_instructions(role, setup, domain), flush=True)
                 if getattr(args, "foxglove", None) is not None:
                     print(f"Foxglove live view: open ws://127.0.0.1:{args.foxglove} in Foxglove (layout "
-                          "f18_sil/data/foxglove_layout.json); it ends with the run", flush=True)
+                          "f18_sil/data/foxglove_layout.json); it ends with the run"
+                          + ("; the run starts once a client has subscribed" if args.foxglove_wait else ""), flush=True)
                 t0 = time.perf_counter()
                 bar = RunProgress(setup, getattr(args, "quiet", False))
                 try:

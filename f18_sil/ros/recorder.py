@@ -87,6 +87,7 @@ class RecorderNode(Node):
         self.closed = False
         # the live view (f18-sil launch --foxglove): every message the recorder takes, served as it is recorded
         self.view: Any = None
+        self.view_wait = bool(manifest.get("foxglove_wait"))  # ready only once a client has subscribed
         if manifest.get("foxglove_port"):
             from f18_sil.ros.liveview import FoxgloveView
 
@@ -189,6 +190,8 @@ class RecorderNode(Node):
         """Say ``ready`` once every subscription has matched a publisher and, in a run, every publisher has
         announced itself (the plant waits for it)."""
         known = not self.verify or all(self.announced.known(t) for t, _, _ in self._readers)
+        if self.view_wait and self.view is not None and not self.view.listener.subscribed.is_set():
+            return  # launch --foxglove-wait: the run starts when somebody watches
         if known and all(sub.get_publisher_count() >= 1 for sub in self._subs):
             msg = itf.TOPICS["ready"][0]()
             msg.data = json.dumps(identity.announcement("recorder", self, [self.ready_pub]))

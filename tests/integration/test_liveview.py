@@ -119,8 +119,10 @@ def test_launch_serves_the_run_live_from_the_recorder(tmp_path):
     from f18_sil.ros.interfaces import TOPICS
 
     port = _free_port()
+    # --foxglove-wait: the run starts once the client has subscribed (a 2 s lockstep run takes well under a second,
+    # and a client that connects after it has ended has nothing to see)
     proc = subprocess.Popen([sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--set", "duration_s=2",
-                             "--bag-dir", str(tmp_path), "--no-plots", "--foxglove", str(port)],
+                             "--bag-dir", str(tmp_path), "--no-plots", "--foxglove", str(port), "--foxglove-wait"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         channels, got = asyncio.run(_client(port, ["/f18/odom"], until=10**9))  # until the run ends
