@@ -124,7 +124,8 @@ Foxglove: *Open connection* -> *Foxglove WebSocket* -> that address, then import
 path with the reference in a z-up `map_enu` frame and the navigation solution with its covariance, the tracking
 errors, the deflections against their limits, the flow angles, the altitude). Messages keep their ROS types (CDR,
 the bags' ros2msg schemas); `/tf` (foxglove.FrameTransforms) adds `map_enu -> map_ned -> base_link_frd` at every
-`odom`. A lockstep run outpaces the eye: add `--real-time`. The view ends with the run. The suite subscribes with
+`odom`. A lockstep run outpaces the eye: add `--real-time`; `--foxglove-wait` starts the run once a client has
+subscribed. The view ends with the run. The suite subscribes with
 an independent WebSocket client (`websockets`) and checks every `odom` and `tracking_error` message byte for byte
 against the bag (tests/integration/test_liveview.py).
 
