@@ -59,18 +59,23 @@ class _Listener:
 class FoxgloveView:
     """A Foxglove WebSocket server on ``host:port`` with one channel per topic, made at its first message."""
 
-    def __init__(self, port: int = DEFAULT_PORT, host: str = "127.0.0.1", name: str = "f18-sil") -> None:
+    def __init__(self, port: int = DEFAULT_PORT, host: str = "127.0.0.1", name: str = "f18-sil",
+                 topics: dict[str, str] | None = None) -> None:
+        """``topics`` (name -> type): their channels are made before the server starts, so that a client that
+        connects at once sees them all and can subscribe (a subscription sent right after a channel's
+        advertisement, while the server was still adding channels, was refused as "unknown channel")."""
         import foxglove
         from foxglove.channels import FrameTransformsChannel
         from foxglove.websocket import Capability
 
         self._foxglove = foxglove
         self.listener = _Listener()
+        self.channels: dict[str, Any] = {}
+        self.tf = FrameTransformsChannel("/tf")
+        self.advertise(topics or {})
         self.server = foxglove.start_server(name=name, host=host, port=port, capabilities=[Capability.Time],
                                             server_listener=self.listener)
         self.host = host
-        self.channels: dict[str, Any] = {}
-        self.tf = FrameTransformsChannel("/tf")
         self.messages = 0
 
     @property

@@ -88,10 +88,6 @@ class RecorderNode(Node):
         # the live view (f18-sil launch --foxglove): every message the recorder takes, served as it is recorded
         self.view: Any = None
         self.view_wait = bool(manifest.get("foxglove_wait"))  # ready only once a client has subscribed
-        if manifest.get("foxglove_port"):
-            from f18_sil.ros.liveview import FoxgloveView
-
-            self.view = FoxgloveView(int(manifest["foxglove_port"]))
         self._subs: list[Any] = []
         # in a run (the launcher's manifest says so), only the announced publishers are recorded
         # (f18_sil.ros.identity); the ready announcements themselves are recorded as they come
@@ -136,8 +132,10 @@ class RecorderNode(Node):
             self.topic_types[full] = tname
             self.qos_profiles[full] = profiles
             self.type_hashes[full] = type_hash
-        if self.view is not None:
-            self.view.advertise(self.topic_types)
+        if manifest.get("foxglove_port"):  # every channel made before the server starts
+            from f18_sil.ros.liveview import FoxgloveView
+
+            self.view = FoxgloveView(int(manifest["foxglove_port"]), topics=self.topic_types)
         self._drain_timer = self.create_timer(self.DRAIN_S, self.drain,
                                               clock=RclClock(clock_type=ClockType.STEADY_TIME))
 

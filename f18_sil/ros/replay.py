@@ -104,8 +104,7 @@ def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, 
         if foxglove_port is not None:
             from f18_sil.ros.liveview import FoxgloveView
 
-            view = FoxgloveView(foxglove_port)
-            view.advertise({t: tname for t, tname, _, _ in messages})
+            view = FoxgloveView(foxglove_port, topics={t: tname for t, tname, _, _ in messages})
             print(f"replay: serving Foxglove at {view.url}" + (f"; waiting up to {foxglove_wait_s:g} s for a client"
                                                               if foxglove_wait_s else ""), flush=True)
             if foxglove_wait_s:
