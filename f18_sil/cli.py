@@ -214,6 +214,13 @@ def _cluster_campaign(args: argparse.Namespace, scen: Any, spec: Any, cf: Any = 
     s = summarize(rows, names, spec, info["workers"], info["wall_s"], 0.0, scen.config.duration_s)
     if cf is not None:
         s.update(sampling=cf.sampling, factor_range=None, dispersions=[d.__dict__ for d in cf.dims])
+    if not args.no_plots:
+        from f18_sil.campaign_plots import campaign_figures
+
+        try:
+            s.update(campaign_figures(rows, s["coefficients"], out / "figures", scen.name))
+        except OSError as exc:
+            return _write_failed("campaign", OutputDir(args.out, "--out"), exc)
     s["cluster"] = {"address": args.cluster, "computed_now": info["computed"], "from_earlier": spec.runs -
                     info["computed"], "retried": info["retried"], "connect_s": info["t_connect_s"]}
     try:
@@ -304,6 +311,10 @@ def cmd_campaign(args: argparse.Namespace) -> int:
                 else:
                     res = run_campaign(scen.config, is_turn, spec, names, lambda done, _total: bar.update(done))
             s = res["summary"]
+            if not args.no_plots:
+                from f18_sil.campaign_plots import campaign_figures
+
+                s.update(campaign_figures(res["runs"], s["coefficients"], tmp / "figures", scen.name))
             (tmp / "campaign.json").write_text(json.dumps(_campaign_identity(args, scen, spec, cf), indent=1))
             (tmp / "scenario.resolved.yaml").write_text(yaml.safe_dump(scen.resolved, sort_keys=False))
             (tmp / "campaign.csv").write_text(_campaign_csv(res["runs"], s["coefficients"]))
@@ -378,6 +389,9 @@ def build_parser() -> argparse.ArgumentParser:
     ca.add_argument("--out", required=True, help="output folder: campaign.csv, summary.json (a new or empty one)")
     ca.add_argument("--overwrite", action="store_true", help="replace --out if it holds a previous result")
     ca.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    ca.add_argument("--no-plots", action="store_true",
+                    help="skip the figures (DIR/figures: histograms, each input against the error, the failure "
+                         "boundary in the two most influential inputs)")
     ca.add_argument("--launch", action="store_true",
                     help="run each draw through the ROS 2 graph (f18-sil launch, recorded: DIR/bags/), --workers "
                          "at a time (default 1); with our nodes the results are the in-process ones, bit for bit")

@@ -87,3 +87,24 @@ def test_clopper_pearson_against_its_closed_forms():
     assert hi == 1.0 and math.isclose(lo, 0.025 ** (1 / 20), rel_tol=1e-12)
     lo, hi = clopper_pearson(50, 100)
     assert lo < 0.5 < hi and math.isclose(lo, 1 - hi, rel_tol=1e-12)  # symmetric about one half
+
+
+def test_influence_ranks_the_inputs_the_error_depends_on_and_the_figures_are_written(tmp_path):
+    """Synthetic runs whose error grows with input c and falls with input a (b and d are noise): the ranking puts
+    c and a first (Spearman: monotone, sign ignored), the boundary figure uses them, every figure is a PNG."""
+    from f18_sil.campaign_plots import campaign_figures, influence
+
+    rng = np.random.default_rng(0)
+    rows = []
+    for i in range(200):
+        f = {n: float(rng.uniform(0.3, 1.7)) for n in "abcd"}
+        e = 2.0 * f["c"] - 1.0 * f["a"] + 0.05 * rng.standard_normal()
+        m = {"max_abs_error_ft": [e, e, e], "max_abs_deflection_deg": [1.0, 2.0, 3.0]}
+        rows.append({"index": i, "factors": f, "end_state": "COMPLETED" if e < 2.5 else "ABORTED", "metrics": m,
+                     "accepted": e < 1.5})
+    rank = influence(rows, list("abcd"))
+    assert list(rank)[:2] == ["c", "a"] and rank["c"] > 0.7 and rank["b"] < 0.2 and rank["d"] < 0.2
+    out = campaign_figures(rows, list("abcd"), tmp_path / "fig", "synthetic")
+    assert out["boundary_inputs"] == ["c", "a"]
+    for name in ("histograms.png", "inputs.png", "boundary.png"):
+        assert (tmp_path / "fig" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
