@@ -182,7 +182,6 @@ class Publishers:
 
     def __init__(self) -> None:
         self.gids: dict[str, str] = {}
-        self.roles: dict[str, str] = {}  # topic -> the role that announced it
         self.conflicts: list[str] = []
         self.frozen = False
         self.listeners: list[Callable[[], None]] = []
@@ -199,7 +198,7 @@ class Publishers:
                 continue  # a role is trusted only for what it publishes (remapped topics are not loop topics)
             old = self.gids.get(topic)
             if old is None:
-                self.gids[topic], self.roles[topic] = gid, role
+                self.gids[topic] = gid
                 grew = True
             elif old != gid:
                 why = f"{topic}: two publishers announced as {role} ({old} and {gid})"
@@ -211,6 +210,17 @@ class Publishers:
 
     def known(self, topic: str) -> bool:
         return topic in self.gids
+
+    def verdict(self, topic: str, gid: str | None) -> str:
+        """What a reader does with a message of ``topic`` from ``gid`` (None: its publisher unknown): "accept" (the
+        announced publisher), "hold" (nobody announced for the topic yet and the run has not started: the
+        announcement may still be on its way, ready being another topic) or "refuse"."""
+        ok = self.gids.get(topic)
+        if gid is not None and gid == ok:
+            return "accept"
+        if gid is not None and ok is None and not self.frozen:
+            return "hold"
+        return "refuse"
 
     def freeze(self) -> None:
         if not self.frozen:
@@ -239,7 +249,7 @@ class VerifiedSubscription:
             # the GID reader; the raw subscription below wakes the executor (a copy not in yet is waited for)
             self.reader = GidReader(node, msg_type, topic, qos)
         self._pending: collections.deque[tuple[str, bytes]] = collections.deque()
-        self._held: list[tuple[str, bytes]] = []
+        self._held: list[tuple[str | None, bytes]] = []
         self.sub = node.create_subscription(msg_type, topic, self._on_raw if self.checked else callback, qos,
                                             raw=True)
         publishers.listeners.append(self._release)
@@ -274,30 +284,23 @@ class VerifiedSubscription:
                 return None
 
     def _on_raw(self, raw: bytes) -> None:
-        gid = self._gid_of(raw)
-        ok = self.publishers.gids.get(self.topic)
-        if gid is not None and gid == ok:
-            self.callback(raw)
-        elif ok is None and not self.publishers.frozen and gid is not None:
-            self._held.append((gid, raw))  # its announcement may still be on its way (ready is another topic)
-        else:
-            self._refuse(gid or "unknown")
+        self._decide(self._gid_of(raw), raw)
 
-    def _refuse(self, gid: str) -> None:
-        self.refused[gid] += 1
-        if self.on_refused is not None:
-            self.on_refused(self.topic, gid, self.refused[gid])
+    def _decide(self, gid: str | None, raw: bytes) -> None:
+        v = self.publishers.verdict(self.topic, gid)
+        if v == "accept":
+            self.callback(raw)
+        elif v == "hold":
+            self._held.append((gid, raw))
+        else:
+            self.refused[gid or "unknown"] += 1
+            if self.on_refused is not None:
+                self.on_refused(self.topic, gid or "unknown", self.refused[gid or "unknown"])
 
     def _release(self) -> None:
         held, self._held = self._held, []
         for gid, raw in held:
-            ok = self.publishers.gids.get(self.topic)
-            if gid == ok:
-                self.callback(raw)
-            elif ok is None and not self.publishers.frozen:
-                self._held.append((gid, raw))
-            else:
-                self._refuse(gid)
+            self._decide(gid, raw)
 
     def destroy(self) -> None:
         if self.reader is not None:
@@ -305,10 +308,9 @@ class VerifiedSubscription:
             self.reader = None
 
 
-def announcement(role: str, node: Any, publishers: list[Any], extra: dict[str, Any] | None = None) -> dict[str, Any]:
+def announcement(role: str, node: Any, publishers: list[Any]) -> dict[str, Any]:
     """The body of a ready message: the role, and the GID of each of its publishers by full topic name."""
     body: dict[str, Any] = {"role": role}
     if not unavailable():
         body["publishers"] = {full_topic(node, getattr(p, "pub", p).topic_name): publisher_gid(p) for p in publishers}
-    body.update(extra or {})
     return body

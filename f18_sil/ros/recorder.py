@@ -95,8 +95,8 @@ class RecorderNode(Node):
         self.announced = identity.Publishers()
         self.refused: dict[str, int] = {}
         # every topic but ready is read by a GidReader, emptied every DRAIN_S: each message with its publisher's
-        # GID, at the cost of one take (the recorder is off the loop's critical path; an executor callback per
-        # message plus a second reader for the GID cost the composed graph about a third of its speed)
+        # GID at the cost of one take (the recorder is off the loop's critical path, so it needs neither an
+        # executor callback per message nor a second reader, as the loop's nodes do: f18_sil.ros.identity)
         self._readers: list[tuple[str, Any, Any]] = []  # (full topic, GidReader, record function)
         self._held: list[tuple[str, str, bytes, Any]] = []  # from a publisher not announced yet
         self.announced.listeners.append(self._release)
@@ -149,13 +149,10 @@ class RecorderNode(Node):
                 self._verdict(topic, got[0], got[1], record)
 
     def _verdict(self, topic: str, gid: str, raw: bytes, record: Any) -> None:
-        if not self.verify:
+        v = self.announced.verdict(topic, gid) if self.verify else "accept"
+        if v == "accept":
             record(raw)
-            return
-        ok = self.announced.gids.get(topic)
-        if gid == ok:
-            record(raw)
-        elif ok is None and not self.announced.frozen:
+        elif v == "hold":
             self._held.append((topic, gid, raw, record))
         else:
             self.refused[topic] = self.refused.get(topic, 0) + 1

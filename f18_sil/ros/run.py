@@ -313,12 +313,33 @@ def close_graph(nodes: dict[str, Any], executor: Any) -> None:
     executor.shutdown()
 
 
+def graph_nodes(manifest: dict[str, Any], cli_args: list[str], context: Any, executor: Any, nodes: dict[str, Any],
+                record: bool = True, namespace: str = "/f18", plant_overrides: list[Any] | None = None) -> None:
+    """Every node of a run in ``context`` (the recorder too, with ``record``), added to ``executor`` and to ``nodes``
+    by role as each is built (so that a caller's teardown, :func:`close_graph`, finds every node built before a
+    failure). The controllers and the recorder run on sim time; ``plant_overrides``: the plant's parameters."""
+    from rclpy.parameter import Parameter
+
+    from f18_sil.ros.recorder import RecorderNode
+
+    sim = [Parameter("use_sim_time", Parameter.Type.BOOL, True)]
+    for role in ("reference", "outer", "inner"):
+        nodes[role] = NODE_CLASSES[role](context=context, cli_args=cli_args, parameter_overrides=sim)
+    nodes["plant"] = PlantNode(context=context, cli_args=cli_args, parameter_overrides=plant_overrides or [])
+    if record:
+        nodes["recorder"] = RecorderNode(Path(manifest["bag_dir"]), manifest["run_id"], manifest,
+                                         int(manifest["dt_ns"]), manifest["expected_counts"], namespace=namespace,
+                                         context=context, compression=manifest.get("compression", "none"),
+                                         parameter_overrides=sim)
+    for n in nodes.values():
+        executor.add_node(n)
+
+
 def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "/f18",
                  wait_for_recorder: bool = True, record: bool = True, extra_args: list[str] | None = None,
                  context: Any = None, domain_id: int | None = None,
                  real_time_factor: float = 0.0) -> tuple[str, str, dict[str, Any]]:
     """Every node in one process, one EventsExecutor. Returns (end_state, reason, the nodes by role)."""
-    from f18_sil.ros.recorder import RecorderNode
 
     args = ["f18-composed", "--ros-args", "-r", f"__ns:={namespace}", "--params-file", str(params_file)]
     args += extra_args or []
@@ -334,20 +355,9 @@ def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "
     try:
         from rclpy.parameter import Parameter
 
-        for role in ("reference", "outer", "inner"):
-            nodes[role] = NODE_CLASSES[role](context=context, cli_args=args[1:], parameter_overrides=[
-                Parameter("use_sim_time", Parameter.Type.BOOL, True)])
-        nodes["plant"] = PlantNode(context=context, cli_args=args[1:], parameter_overrides=[
+        graph_nodes(manifest, args[1:], context, executor, nodes, record, namespace, [
             Parameter("wait_for_recorder", Parameter.Type.BOOL, bool(record and wait_for_recorder)),
             Parameter("real_time_factor", Parameter.Type.DOUBLE, float(real_time_factor))])
-        if record:
-            nodes["recorder"] = RecorderNode(Path(manifest["bag_dir"]), manifest["run_id"], manifest,
-                                             int(manifest["dt_ns"]), manifest["expected_counts"], namespace=namespace,
-                                             context=context, compression=manifest.get("compression", "none"),
-                                             parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL,
-                                                                            True)])
-        for n in nodes.values():
-            executor.add_node(n)
         freeze_heap()
         raise_priority()
         plant = nodes["plant"]

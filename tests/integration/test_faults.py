@@ -26,27 +26,20 @@ def run_with_fault(tmp_path, fault, at_step: int = 100, plant_params: dict | Non
     from rclpy.experimental import EventsExecutor
     from rclpy.parameter import Parameter
 
-    from f18_sil.ros.nodes import NODE_CLASSES, PlantNode
-    from f18_sil.ros.recorder import RecorderNode
+    from f18_sil.ros.run import close_graph, graph_nodes
 
     scen = sc.load("paper-fc1-turn", [f"duration_s={duration_s}"] + SETTING)
     setup = prepare_run(scen, tmp_path, run_id="fault")
     args = ["--ros-args", "-r", "__ns:=/f18", "--params-file", str(setup.params_file)]
-    sim = [Parameter("use_sim_time", Parameter.Type.BOOL, True)]
     pp = [Parameter("real_time_factor", Parameter.Type.DOUBLE, float(real_time_factor))]
     for k, v in (plant_params or {}).items():
         pp.append(Parameter(k, Parameter.Type.DOUBLE if isinstance(v, float) else Parameter.Type.INTEGER, v))
     with domain_lease() as domain:
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=domain)
-        nodes = {r: NODE_CLASSES[r](context=ctx, cli_args=args, parameter_overrides=sim)
-                 for r in ("reference", "outer", "inner")}
-        nodes["plant"] = PlantNode(context=ctx, cli_args=args, parameter_overrides=pp)
-        rec = RecorderNode(setup.bag_dir, "fault", setup.manifest, 1_000_000, setup.manifest["expected_counts"],
-                           context=ctx, parameter_overrides=sim)
-        ex = EventsExecutor(context=ctx)
-        for n in [*nodes.values(), rec]:
-            ex.add_node(n)
+        ex, nodes = EventsExecutor(context=ctx), {}
+        graph_nodes(setup.manifest, args, ctx, ex, nodes, plant_overrides=pp)
+        rec = nodes["recorder"]
         plant, done, k_fault, t_end = nodes["plant"], False, -1, time.monotonic() + 120
         while not (plant.end_state and rec.complete()) and time.monotonic() < t_end:
             ex.spin_once(timeout_sec=min(0.05, plant.next_due_s()))
@@ -58,10 +51,7 @@ def run_with_fault(tmp_path, fault, at_step: int = 100, plant_params: dict | Non
                     plant.stepper.x = plant.stepper.x.copy()
                     plant.stepper.x[10] = math.nan  # q
                 done, k_fault = True, plant.stepper.k
-        rec.close()
-        for n in [*nodes.values(), rec]:
-            n.destroy_node()
-        ex.shutdown()
+        close_graph(nodes, ex)
         rclpy.try_shutdown(context=ctx)
     return plant, rec, setup.bag_dir, k_fault
 

@@ -34,13 +34,11 @@ def _graph_with_rogue(tmp_path, n_inject: int, duration_s: float = 3.0, plant_pa
     from rclpy.parameter import Parameter
 
     from f18_sil.ros import interfaces as itf
-    from f18_sil.ros.nodes import NODE_CLASSES, PlantNode
-    from f18_sil.ros.recorder import RecorderNode
+    from f18_sil.ros.run import close_graph, graph_nodes
 
     scen = sc.load("paper-fc1-turn", [f"duration_s={duration_s}"] + SETTING)
     setup = prepare_run(scen, tmp_path, run_id="rogue")
     args = ["--ros-args", "-r", "__ns:=/f18", "--params-file", str(setup.params_file)]
-    sim = [Parameter("use_sim_time", Parameter.Type.BOOL, True)]
     pp = [Parameter(k, Parameter.Type.INTEGER, v) for k, v in (plant_params or {}).items()]
     sent = {"surface_cmd": 0, "state": 0}
     with domain_lease() as domain:
@@ -54,14 +52,9 @@ def _graph_with_rogue(tmp_path, n_inject: int, duration_s: float = 3.0, plant_pa
             r_ready = rogue.create_publisher(itf.TOPICS["ready"][0], "ready", itf.STATUS_QOS)
             r_ready.publish(itf.TOPICS["ready"][0](data=json.dumps(identity.announcement("inner", rogue,
                                                                                          [r_surface]))))
-        nodes = {r: NODE_CLASSES[r](context=ctx, cli_args=args, parameter_overrides=sim)
-                 for r in ("reference", "outer", "inner")}
-        nodes["plant"] = PlantNode(context=ctx, cli_args=args, parameter_overrides=pp)
-        rec = RecorderNode(setup.bag_dir, "rogue", setup.manifest, 1_000_000, setup.manifest["expected_counts"],
-                           context=ctx, parameter_overrides=sim)
-        ex = EventsExecutor(context=ctx)
-        for n in [*nodes.values(), rec]:
-            ex.add_node(n)
+        ex, nodes = EventsExecutor(context=ctx), {}
+        graph_nodes(setup.manifest, args, ctx, ex, nodes, plant_overrides=pp)
+        rec = nodes["recorder"]
         plant, turn, t_end = nodes["plant"], 0, time.monotonic() + 180
         rows = np.zeros((2, len(itf.LABELS["state"])))
         while not (plant.end_state and rec.complete()) and time.monotonic() < t_end:
@@ -78,10 +71,7 @@ def _graph_with_rogue(tmp_path, n_inject: int, duration_s: float = 3.0, plant_pa
                 rows[:, 2] = 100.0  # V [m/s]: far from the run's own state
                 r_state.publish(itf.block_array("state", rows))
                 sent["state"] += 1
-        rec.close()
-        for n in [*nodes.values(), rec]:
-            n.destroy_node()
-        ex.shutdown()
+        close_graph(nodes, ex)
         rogue.destroy_node()
         rclpy.try_shutdown(context=ctx)
         rclpy.try_shutdown(context=rogue_ctx)
