@@ -132,6 +132,18 @@ def _campaign_csv(runs: list[dict[str, Any]], names: list[str]) -> str:
     return buf.getvalue()
 
 
+def _campaign_outputs(args: argparse.Namespace, scen: Any, rows: list[dict[str, Any]], s: dict[str, Any],
+                      folder: Path) -> dict[str, str]:
+    """A campaign's figures (written into ``folder``/figures unless --no-plots; the summary gains their influence
+    ranking), then its files by name: the resolved scenario, campaign.csv, summary.json."""
+    if not args.no_plots:
+        from f18_sil.campaign_plots import campaign_figures
+
+        s.update(campaign_figures(rows, s["coefficients"], folder / "figures", scen.name))
+    return {"scenario.resolved.yaml": yaml.safe_dump(scen.resolved, sort_keys=False),
+            "campaign.csv": _campaign_csv(rows, s["coefficients"]), "summary.json": json.dumps(s, indent=2)}
+
+
 def _campaign_identity(args: argparse.Namespace, scen: Any, spec: Any, cf: Any = None) -> dict[str, Any]:
     """What makes two campaigns the same one (``--resume`` continues only that): the resolved scenario and the
     draw's definition."""
@@ -213,20 +225,13 @@ def _cluster_campaign(args: argparse.Namespace, scen: Any, spec: Any, cf: Any = 
     rows = [r for _, r in sorted(store.rows().items())]
     s = summarize(rows, names, spec, info["workers"], info["wall_s"], 0.0, scen.config.duration_s)
     if cf is not None:
-        s.update(sampling=cf.sampling, factor_range=None, dispersions=[d.__dict__ for d in cf.dims])
-    if not args.no_plots:
-        from f18_sil.campaign_plots import campaign_figures
+        from f18_sil.core.campaign import file_summary
 
-        try:
-            s.update(campaign_figures(rows, s["coefficients"], out / "figures", scen.name))
-        except OSError as exc:
-            return _write_failed("campaign", OutputDir(args.out, "--out"), exc)
+        s.update(file_summary(cf))
     s["cluster"] = {"address": args.cluster, "computed_now": info["computed"], "from_earlier": spec.runs -
                     info["computed"], "retried": info["retried"], "connect_s": info["t_connect_s"]}
     try:
-        for name, text in (("scenario.resolved.yaml", yaml.safe_dump(scen.resolved, sort_keys=False)),
-                           ("campaign.csv", _campaign_csv(rows, s["coefficients"])),
-                           ("summary.json", json.dumps(s, indent=2))):
+        for name, text in _campaign_outputs(args, scen, rows, s, out).items():
             tmp = out / f".{name}.tmp"
             tmp.write_text(text)
             os.replace(tmp, out / name)
@@ -311,14 +316,11 @@ def cmd_campaign(args: argparse.Namespace) -> int:
                 else:
                     res = run_campaign(scen.config, is_turn, spec, names, lambda done, _total: bar.update(done))
             s = res["summary"]
-            if not args.no_plots:
-                from f18_sil.campaign_plots import campaign_figures
+            from f18_sil.cluster import SPEC_FILE
 
-                s.update(campaign_figures(res["runs"], s["coefficients"], tmp / "figures", scen.name))
-            (tmp / "campaign.json").write_text(json.dumps(_campaign_identity(args, scen, spec, cf), indent=1))
-            (tmp / "scenario.resolved.yaml").write_text(yaml.safe_dump(scen.resolved, sort_keys=False))
-            (tmp / "campaign.csv").write_text(_campaign_csv(res["runs"], s["coefficients"]))
-            (tmp / "summary.json").write_text(json.dumps(s, indent=2))
+            (tmp / SPEC_FILE).write_text(json.dumps(_campaign_identity(args, scen, spec, cf), indent=1))
+            for name, text in _campaign_outputs(args, scen, res["runs"], s, tmp).items():
+                (tmp / name).write_text(text)
     except OSError as exc:
         return _write_failed("campaign", out_dir, exc)
     except F18SilError as exc:  # a launch of the campaign left no readable bag: nothing is written

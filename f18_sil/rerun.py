@@ -18,10 +18,9 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from f18_sil.cli import EXIT_ABORTED, EXIT_BAD_INPUT
+from f18_sil.cluster import SPEC_FILE
 from f18_sil.core.errors import F18SilError, ScenarioError
-
-EXIT_OK, EXIT_BAD_INPUT, EXIT_ABORTED = 0, 2, 3
-SPEC_FILE = "campaign.json"
 
 
 def run_keys(ident: dict[str, Any], index: int) -> list[str]:

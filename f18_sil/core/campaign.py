@@ -134,8 +134,13 @@ def run_file_campaign(cf: Any, scen: Any, workers: int = 0, progress: Any = None
     spec = CampaignSpec(runs=cf.runs, seed=cf.seed, workers=workers)
     s = summarize(results, tuple(d.name for d in cf.dims), spec, workers, time.perf_counter() - t1, t_compile,
                   scen.config.duration_s)
-    s.update(sampling=cf.sampling, factor_range=None, dispersions=[d.__dict__ for d in cf.dims])
+    s.update(file_summary(cf))
     return {"runs": results, "summary": s}
+
+
+def file_summary(cf: Any) -> dict[str, Any]:
+    """What a campaign file's summary says instead of a factor range: its sampling and its dispersions."""
+    return {"sampling": cf.sampling, "factor_range": None, "dispersions": [d.__dict__ for d in cf.dims]}
 
 
 _WORKER: dict[str, Any] = {}

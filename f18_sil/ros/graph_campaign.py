@@ -21,18 +21,11 @@ from f18_sil.core.campaign import CampaignSpec, draw_factors, summarize
 from f18_sil.core.errors import ScenarioError
 
 
-def _yaml_float(v: float) -> str:
-    """A float as YAML reads it back exactly (positional, shortest round trip: never '1e-05', which YAML 1.1 reads
-    as a string)."""
-    import numpy as np
-
-    return np.format_float_positional(float(v), unique=True, trim="0")
-
-
 def run_overrides(names: tuple[str, ...], factors: dict[str, float]) -> list[str]:
     """The ``--set`` items of one run: its coefficients and their factors, in order."""
-    return [f"uncertainty.coefficients=[{', '.join(names)}]",
-            f"uncertainty.factors=[{', '.join(_yaml_float(factors[n]) for n in names)}]"]
+    from f18_sil.core.dispersion import set_items
+
+    return set_items({"uncertainty.coefficients": list(names), "uncertainty.factors": [factors[n] for n in names]})
 
 
 def launch_run(scenario: str, sets: list[str], node_specs: list[str], bag_root: Path, index: int,
