@@ -1,8 +1,9 @@
 """A campaign's figures (``DIR/figures``): the metrics' histograms, each varied input against the tracking error, and
 the failure boundary in the two most influential inputs (the acceptance rate over a grid of them, with every run).
 
-Influence is the absolute Spearman rank correlation between an input and the run's largest tracking error (the
-runs that did not complete count as the worst): a monotone measure that needs no model of the response.
+Influence is the absolute Spearman rank correlation between an input and the run's largest tracking error (as the
+aircraft navigates, with sensors: the error the controller acts on; the runs that did not complete count as the
+worst): a monotone measure that needs no model of the response.
 """
 
 from __future__ import annotations
@@ -12,11 +13,13 @@ from typing import Any
 
 import numpy as np
 
+from f18_sil.core.metrics import navigated_error_ft
+
 
 def _worst_error(r: dict[str, Any]) -> float:
     if r["end_state"] != "COMPLETED":
         return np.inf
-    return float(max(r["metrics"]["max_abs_error_ft"]))
+    return float(max(navigated_error_ft(r["metrics"])))
 
 
 def influence(rows: list[dict[str, Any]], names: tuple[str, ...] | list[str]) -> dict[str, float]:
@@ -47,10 +50,12 @@ def campaign_figures(rows: list[dict[str, Any]], names: tuple[str, ...] | list[s
     done = [r for r in rows if r["end_state"] == "COMPLETED"]
     # histograms
     fig, axes = plt.subplots(2, 3, figsize=(12, 6.5))
-    panels = [("max_abs_error_ft", i, f"max |E_r| {a} [ft]") for i, a in enumerate("xyz")]
-    panels += [("max_abs_deflection_deg", i, f"max |delta_{a}| [deg]") for i, a in enumerate("are")]
-    for ax, (key, i, label) in zip(axes.ravel(), panels):
-        v = [r["metrics"][key][i] for r in done]
+    nav = bool(done) and done[0]["metrics"]["max_abs_tracking_error_ft"] is not None
+    panels = [(navigated_error_ft, i, f"max |E_r| {a} [ft]{' (as navigated)' if nav else ''}")
+              for i, a in enumerate("xyz")]
+    panels += [(lambda m: m["max_abs_deflection_deg"], i, f"max |delta_{a}| [deg]") for i, a in enumerate("are")]
+    for ax, (of, i, label) in zip(axes.ravel(), panels):
+        v = [of(r["metrics"])[i] for r in done]
         ax.hist(v, bins=min(50, max(5, len(v) // 5)), color="tab:blue")
         ax.set_xlabel(label)
         ax.set_ylabel("runs")

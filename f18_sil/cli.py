@@ -160,6 +160,7 @@ def _cluster_campaign(args: argparse.Namespace, scen: Any, spec: Any, cf: Any = 
     missing runs of the same campaign. DIR is new (or empty), or, with --resume, a campaign folder of ours."""
     from f18_sil.cluster import RESULTS, SPEC_FILE, ResultStore, design_task, file_task, run_on_cluster
     from f18_sil.core.campaign import summarize, summary_table
+    from f18_sil.core.metrics import acceptance_of
     from f18_sil.core.errors import F18SilError
     from f18_sil.core.safe_io import OutputDir, _read_marker, check_path_text, files_below, write_marker
 
@@ -194,7 +195,7 @@ def _cluster_campaign(args: argparse.Namespace, scen: Any, spec: Any, cf: Any = 
         print(f"f18-sil campaign: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     store = ResultStore(out, names)
-    is_turn = scen.resolved["maneuver"]["type"] == "turn"
+    rule = acceptance_of(scen.resolved)
 
     def own_files() -> None:  # the marker lists every file of ours, so that --overwrite and --resume know them
         write_marker(out, "f18-sil campaign", sorted(f for f in files_below(out) if not f.endswith(".tmp")
@@ -204,10 +205,10 @@ def _cluster_campaign(args: argparse.Namespace, scen: Any, spec: Any, cf: Any = 
         if cf is not None:
             from f18_sil.core.campaign import file_runs
 
-            task, common = file_task, (scen.resolved, scen.config.truth, is_turn)
+            task, common = file_task, (scen.resolved, scen.config.truth, rule)
             items: list[tuple[int, Any]] = [(i, (values, over)) for i, values, over in file_runs(cf)]
         else:
-            task, common = design_task, (scen.config, is_turn, spec.seed, names, spec.factor_range)
+            task, common = design_task, (scen.config, rule, spec.seed, names, spec.factor_range)
             items = [(i, None) for i in range(spec.runs)]
         with _bar(spec.runs, "campaign", "runs", args) as bar:
             info = run_on_cluster(task, common, items, spec.runs, args.cluster, store,
@@ -223,7 +224,7 @@ def _cluster_campaign(args: argparse.Namespace, scen: Any, spec: Any, cf: Any = 
               f"{out / RESULTS}: continue with --resume", file=sys.stderr)
         return EXIT_ABORTED
     rows = [r for _, r in sorted(store.rows().items())]
-    s = summarize(rows, names, spec, info["workers"], info["wall_s"], 0.0, scen.config.duration_s)
+    s = summarize(rows, names, spec, info["workers"], info["wall_s"], 0.0, scen.config.duration_s, rule)
     if cf is not None:
         from f18_sil.core.campaign import file_summary
 
@@ -248,6 +249,7 @@ def _cluster_campaign(args: argparse.Namespace, scen: Any, spec: Any, cf: Any = 
 def cmd_campaign(args: argparse.Namespace) -> int:
     from f18_sil.core import scenario as sc
     from f18_sil.core.campaign import CampaignSpec, run_campaign, summary_table
+    from f18_sil.core.metrics import acceptance_of
     from f18_sil.core.errors import F18SilError, ScenarioError
 
     cf = None
@@ -299,7 +301,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     if args.cluster:
         return _cluster_campaign(args, scen, spec, cf)
 
-    is_turn = scen.resolved["maneuver"]["type"] == "turn"
+    rule = acceptance_of(scen.resolved)
     names = tuple(scen.resolved["uncertainty"]["coefficients"])
     try:
         with out_dir as tmp:
@@ -307,14 +309,14 @@ def cmd_campaign(args: argparse.Namespace) -> int:
                 if args.launch:  # every run a launch of its own, its bag kept in DIR/bags
                     from f18_sil.ros.graph_campaign import run_graph_campaign
 
-                    res = run_graph_campaign(args.scenario, args.set, args.node, is_turn, spec, names, tmp / "bags",
+                    res = run_graph_campaign(args.scenario, args.set, args.node, rule, spec, names, tmp / "bags",
                                              scen.config.duration_s, lambda done, _total: bar.update(done))
                 elif cf is not None:
                     from f18_sil.core.campaign import run_file_campaign
 
                     res = run_file_campaign(cf, scen, spec.workers, lambda done, _total: bar.update(done))
                 else:
-                    res = run_campaign(scen.config, is_turn, spec, names, lambda done, _total: bar.update(done))
+                    res = run_campaign(scen.config, rule, spec, names, lambda done, _total: bar.update(done))
             s = res["summary"]
             from f18_sil.cluster import SPEC_FILE
 

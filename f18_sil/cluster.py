@@ -127,16 +127,16 @@ def design_task(common: tuple, index: int, _extra: Any = None) -> dict[str, Any]
     """Run ``index`` of a campaign of design-model factors (f18_sil.core.campaign.run_one) on a worker."""
     from f18_sil.core.campaign import run_one
 
-    base, is_turn, seed, names, factor_range = common
-    return _with_worker(run_one(base, is_turn, seed, index, names, factor_range))
+    base, rule, seed, names, factor_range = common
+    return _with_worker(run_one(base, rule, seed, index, names, factor_range))
 
 
 def file_task(common: tuple, index: int, extra: tuple) -> dict[str, Any]:
     """Run ``index`` of a campaign file (f18_sil.core.campaign.run_dispersed) on a worker."""
     from f18_sil.core.campaign import run_dispersed
 
-    resolved, truth, is_turn = common
-    return _with_worker(run_dispersed(resolved, truth, is_turn, index, *extra))
+    resolved, truth, rule = common
+    return _with_worker(run_dispersed(resolved, truth, rule, index, *extra))
 
 
 def _chunk(task: Any, common: tuple, batch: list[tuple[int, Any]]) -> list[dict[str, Any]]:

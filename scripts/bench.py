@@ -94,9 +94,10 @@ def core_rows(duration_s: float) -> list[dict]:
 def batch_rows(n_runs: int, duration_s: float) -> list[dict]:
     from f18_sil.core import scenario as sc
     from f18_sil.core.campaign import CampaignSpec, run_campaign
+    from f18_sil.core.metrics import acceptance_of
 
     scen = sc.load(CASE, [f"duration_s={duration_s}"])
-    res = run_campaign(scen.config, True, CampaignSpec(runs=n_runs, seed=1),
+    res = run_campaign(scen.config, acceptance_of(scen.resolved), CampaignSpec(runs=n_runs, seed=1),
                        tuple(scen.resolved["uncertainty"]["coefficients"]))
     s = res["summary"]
     return [{"stage": f"batch uncertainty campaign ({n_runs} runs x {duration_s:g} s)", "runs": n_runs,
@@ -120,15 +121,17 @@ def cluster_rows(n_runs: int, duration_s: float, workers: int = 2) -> list[dict]
     from f18_sil.cluster import ResultStore, design_task, run_on_cluster
     from f18_sil.core import scenario as sc
     from f18_sil.core.campaign import CampaignSpec, run_campaign
+    from f18_sil.core.metrics import acceptance_of
 
     scen = sc.load(CASE, [f"duration_s={duration_s}"])
     names = tuple(scen.resolved["uncertainty"]["coefficients"])
     spec = CampaignSpec(runs=n_runs, seed=1, workers=workers)
-    pool = run_campaign(scen.config, True, spec, names)
+    rule = acceptance_of(scen.resolved)
+    pool = run_campaign(scen.config, rule, spec, names)
     pool_wall = pool["summary"]["wall_s"]
     with tempfile.TemporaryDirectory(prefix="f18-bench-cluster-") as d:
         store = ResultStore(Path(d), names)
-        info = run_on_cluster(design_task, (scen.config, True, 1, names, spec.factor_range),
+        info = run_on_cluster(design_task, (scen.config, rule, 1, names, spec.factor_range),
                               [(i, None) for i in range(n_runs)], n_runs, f"local:{workers}", store)
         got = store.rows()
         keys = ("factors", "end_state", "metrics", "accepted", "why")  # all but the wall time and the worker

@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT))
 from f18_sil.core import scenario as sc  # noqa: E402
 from f18_sil.core.closed_loop import simulate  # noqa: E402
 from f18_sil.core.metrics import PAPER_RESULTS, deflection_range_deg, metrics_of_run, metrics_table  # noqa: E402
-from f18_sil.core.metrics import accepted as accept_metrics  # noqa: E402
+from f18_sil.core.metrics import Acceptance, accepted as accept_metrics  # noqa: E402
 from f18_sil.core.errors import F18SilError  # noqa: E402
 from f18_sil.core.safe_io import OutputFiles, read_text_capped  # noqa: E402
 
@@ -148,7 +148,7 @@ def setting_tag(overrides: list[str]) -> str:
 
 
 def accepted(r: dict) -> tuple[bool, str]:
-    return accept_metrics(r["metrics"], r["delta_range_deg"], r["case"].endswith("turn"))
+    return accept_metrics(r["metrics"], r["delta_range_deg"], Acceptance("paper", r["case"].endswith("turn")))
 
 
 LITERAL = ["outer.eps_x=0.001", "outer.eps_y=0.001", "outer.eps_z=0.001", "outer.eps_beta=0.001",
@@ -299,7 +299,7 @@ def write_markdown(results: list[dict], path: Path, elapsed: float, quick: bool,
             L.append(f"| {hz} | " + " | ".join(", ".join(f"{v:.6g}" for v in m[k]) for k in
                                                ("max_abs_error_ft", "final_abs_error_ft", "max_abs_deflection_deg"))
                      + " |")
-    L += ["", *ladder_section(out)]
+    L += ["", *ladder_section(out), "", *dispersion_section(out)]
     path.write_text("\n".join(L) + "\n")
 
 
@@ -317,6 +317,24 @@ def ladder_section(out: Path) -> list[str]:
     body = (realism.ladder_markdown(json.loads(read_text_capped(src, "realism.json", 1 << 26))) if src.is_file()
             else "## Realism ladder\n\nNot measured yet: `python scripts/realism.py --write-doc`.")
     begin, end = markers("scripts/realism.py")
+    return [begin, "", body, "", end]
+
+
+def dispersion_section(out: Path) -> list[str]:
+    """The dispersion study (scripts/dispersion_study.py) between its markers, rendered from ``out``/dispersion.json,
+    so that RESULTS.md keeps it when this script writes the file again."""
+    import importlib.util
+
+    from docsection import markers
+
+    spec = importlib.util.spec_from_file_location("dispersion_study", Path(__file__).with_name("dispersion_study.py"))
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)  # type: ignore[union-attr]
+    src = out / "dispersion.json"
+    body = (study.render(json.loads(read_text_capped(src, "dispersion.json", 1 << 26))) if src.is_file()
+            else "## Dispersion study of the realistic presets\n\nNot measured yet: `python "
+                 "scripts/dispersion_study.py --work DIR --write-doc`.")
+    begin, end = markers("scripts/dispersion_study.py")
     return [begin, "", body, "", end]
 
 

@@ -211,9 +211,10 @@ class ReferenceGenerator:
         lam = np.array([[v ** 3, 3.0 * v ** 2, 3.0 * v] for v in self.lambdas])
         return segs, lam
 
-    def initial_state(self, X1_0: Sequence[float]) -> FloatArray:
-        """Filters at rest on the first command; X1r(0) = X1(0)."""
-        V, chi, gam = self.profile.value(0.0, 0)
+    def initial_state(self, X1_0: Sequence[float], V_chi_gamma_0: Sequence[float] | None = None) -> FloatArray:
+        """X1r(0) = X1(0); the filters at rest on the first command, or on ``V_chi_gamma_0`` (V [ft/s], chi, gamma
+        [rad]: a reference engaged on the aircraft's)."""
+        V, chi, gam = self.profile.value(0.0, 0) if V_chi_gamma_0 is None else V_chi_gamma_0
         return np.array([V, 0.0, 0.0, chi, 0.0, 0.0, gam, 0.0, 0.0, X1_0[0], X1_0[1], X1_0[2]])
 
     def derivative(self, t_s: float, r: FloatArray, segment: int | None = None) -> FloatArray:

@@ -16,11 +16,12 @@ FloatArray = NDArray[np.float64]
 
 class ReferenceStepper:
     def __init__(self, generator: ReferenceGenerator, dt_s: float, X1_0: Sequence[float],
-                 jit: Callable = lambda f: f) -> None:  # type: ignore[type-arg]
+                 jit: Callable = lambda f: f,  # type: ignore[type-arg]
+                 V_chi_gamma_0: Sequence[float] | None = None) -> None:
         self.gen = generator
         self.dt_s = dt_s
         self.k = 0
-        self.r = generator.initial_state(X1_0)
+        self.r = generator.initial_state(X1_0, V_chi_gamma_0)
         self._rows = jit(reference_rows)
 
     def next_rows(self, n: int) -> FloatArray:

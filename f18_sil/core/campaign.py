@@ -20,7 +20,7 @@ import numpy as np
 
 from f18_sil.core.closed_loop import ClosedLoopConfig, simulate
 from f18_sil.core.errors import ScenarioError, out_of_range
-from f18_sil.core.metrics import accepted, deflection_range_deg, metrics_of_run
+from f18_sil.core.metrics import Acceptance, accepted, acceptance_of, deflection_range_deg, metrics_of_run
 
 
 @dataclass(frozen=True)
@@ -51,7 +51,7 @@ def draw_factors(seed: int, index: int, names: tuple[str, ...], factor_range: tu
     return {n: float(v) for n, v in zip(names, rng.uniform(lo, hi, size=len(names)))}
 
 
-def run_one(base: ClosedLoopConfig, is_turn: bool, seed: int, index: int, names: tuple[str, ...],
+def run_one(base: ClosedLoopConfig, rule: Acceptance, seed: int, index: int, names: tuple[str, ...],
             factor_range: tuple[float, float]) -> dict[str, Any]:
     """One campaign run: its factors, end state, metrics, deflection ranges and acceptance."""
     factors = draw_factors(seed, index, names, factor_range)
@@ -60,13 +60,13 @@ def run_one(base: ClosedLoopConfig, is_turn: bool, seed: int, index: int, names:
     res = simulate(cfg, "multirate", "fast")
     m = metrics_of_run(res)
     rng_deg = deflection_range_deg(res.delta_rad)
-    ok, why = accepted(m, rng_deg, is_turn)
+    ok, why = accepted(m, rng_deg, rule)
     return {"index": index, "factors": factors, "end_state": "ABORTED" if res.diverged else "COMPLETED",
             "reason": res.reason, "metrics": m, "delta_range_deg": rng_deg, "accepted": ok, "why": why,
             "wall_s": time.perf_counter() - t0}
 
 
-def run_dispersed(resolved: dict[str, Any], truth: Any, is_turn: bool, index: int, values: dict[str, Any],
+def run_dispersed(resolved: dict[str, Any], truth: Any, rule: Acceptance, index: int, values: dict[str, Any],
                   over: dict[str, Any]) -> dict[str, Any]:
     """One run of a campaign file (f18_sil.core.dispersion): the base scenario with run ``index``'s keys
     ``over``; the row as run_one's, its dimension values under ``factors``."""
@@ -77,7 +77,7 @@ def run_dispersed(resolved: dict[str, Any], truth: Any, is_turn: bool, index: in
     res = simulate(cfg, "multirate", "fast")
     m = metrics_of_run(res)
     rng_deg = deflection_range_deg(res.delta_rad)
-    ok, why = accepted(m, rng_deg, is_turn)
+    ok, why = accepted(m, rng_deg, rule)
     return {"index": index, "factors": values, "overrides": over,
             "end_state": "ABORTED" if res.diverged else "COMPLETED", "reason": res.reason, "metrics": m,
             "delta_range_deg": rng_deg, "accepted": ok, "why": why, "wall_s": time.perf_counter() - t0}
@@ -95,23 +95,23 @@ def file_runs(cf: Any) -> list[tuple[int, dict[str, Any], dict[str, Any]]]:
     return out
 
 
-def _init_file_worker(resolved: dict[str, Any], truth: Any, is_turn: bool) -> None:
+def _init_file_worker(resolved: dict[str, Any], truth: Any, rule: Acceptance) -> None:
     from f18_sil.core.closed_loop import compiled_loop
 
     compiled_loop()
-    _WORKER.update(resolved=resolved, truth=truth, is_turn=is_turn)
+    _WORKER.update(resolved=resolved, truth=truth, rule=rule)
 
 
 def _file_work(item: tuple[int, dict[str, Any], dict[str, Any]]) -> dict[str, Any]:
     w = _WORKER
-    return run_dispersed(w["resolved"], w["truth"], w["is_turn"], item[0], item[1], item[2])
+    return run_dispersed(w["resolved"], w["truth"], w["rule"], item[0], item[1], item[2])
 
 
 def run_file_campaign(cf: Any, scen: Any, workers: int = 0, progress: Any = None) -> dict[str, Any]:
     """Every run of a campaign file on a process pool of this machine; {"runs": [...], "summary": {...}}."""
     from f18_sil.core.closed_loop import compiled_loop
 
-    is_turn = scen.resolved["maneuver"]["type"] == "turn"
+    rule = acceptance_of(scen.resolved)
     items = file_runs(cf)
     workers = workers or (os.cpu_count() or 1)
     t0 = time.perf_counter()
@@ -121,19 +121,19 @@ def run_file_campaign(cf: Any, scen: Any, workers: int = 0, progress: Any = None
     t1 = time.perf_counter()
     if workers == 1:
         for it in items:
-            results.append(run_dispersed(scen.resolved, scen.config.truth, is_turn, *it))
+            results.append(run_dispersed(scen.resolved, scen.config.truth, rule, *it))
             if progress:
                 progress(len(results), cf.runs)
     else:
         with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_init_file_worker,
-                                 initargs=(scen.resolved, scen.config.truth, is_turn)) as pool:
+                                 initargs=(scen.resolved, scen.config.truth, rule)) as pool:
             for r in pool.map(_file_work, items, chunksize=max(1, min(16, cf.runs // (4 * workers)))):
                 results.append(r)
                 if progress:
                     progress(len(results), cf.runs)
     spec = CampaignSpec(runs=cf.runs, seed=cf.seed, workers=workers)
     s = summarize(results, tuple(d.name for d in cf.dims), spec, workers, time.perf_counter() - t1, t_compile,
-                  scen.config.duration_s)
+                  scen.config.duration_s, rule)
     s.update(file_summary(cf))
     return {"runs": results, "summary": s}
 
@@ -146,20 +146,20 @@ def file_summary(cf: Any) -> dict[str, Any]:
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(base: ClosedLoopConfig, is_turn: bool, seed: int, names: tuple[str, ...],
+def _init_worker(base: ClosedLoopConfig, rule: Acceptance, seed: int, names: tuple[str, ...],
                  factor_range: tuple[float, float]) -> None:
     from f18_sil.core.closed_loop import compiled_loop
 
     compiled_loop()  # load the compiled loop once per worker (from the cache the parent filled)
-    _WORKER.update(base=base, is_turn=is_turn, seed=seed, names=names, factor_range=factor_range)
+    _WORKER.update(base=base, rule=rule, seed=seed, names=names, factor_range=factor_range)
 
 
 def _work(index: int) -> dict[str, Any]:
     w = _WORKER
-    return run_one(w["base"], w["is_turn"], w["seed"], index, w["names"], w["factor_range"])
+    return run_one(w["base"], w["rule"], w["seed"], index, w["names"], w["factor_range"])
 
 
-def run_campaign(base: ClosedLoopConfig, is_turn: bool, spec: CampaignSpec, default_names: tuple[str, ...],
+def run_campaign(base: ClosedLoopConfig, rule: Acceptance, spec: CampaignSpec, default_names: tuple[str, ...],
                  progress: Any = None) -> dict[str, Any]:
     """All runs of ``spec``; returns {"runs": [...] in index order, "summary": {...}}."""
     from f18_sil.core.closed_loop import compiled_loop
@@ -175,19 +175,20 @@ def run_campaign(base: ClosedLoopConfig, is_turn: bool, spec: CampaignSpec, defa
     t1 = time.perf_counter()
     if workers == 1:
         for i in range(spec.runs):
-            results.append(run_one(base, is_turn, spec.seed, i, names, spec.factor_range))
+            results.append(run_one(base, rule, spec.seed, i, names, spec.factor_range))
             if progress:
                 progress(len(results), spec.runs)
     else:
         with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_init_worker,
-                                 initargs=(base, is_turn, spec.seed, names, spec.factor_range)) as pool:
+                                 initargs=(base, rule, spec.seed, names, spec.factor_range)) as pool:
             chunk = max(1, min(16, spec.runs // (4 * workers)))
             for r in pool.map(_work, range(spec.runs), chunksize=chunk):
                 results.append(r)
                 if progress:
                     progress(len(results), spec.runs)
     wall = time.perf_counter() - t1
-    return {"runs": results, "summary": summarize(results, names, spec, workers, wall, t_compile, base.duration_s)}
+    return {"runs": results, "summary": summarize(results, names, spec, workers, wall, t_compile, base.duration_s,
+                                                       rule)}
 
 
 def _pct(values: list[float], q: float) -> float:
@@ -195,7 +196,7 @@ def _pct(values: list[float], q: float) -> float:
 
 
 def summarize(results: list[dict[str, Any]], names: tuple[str, ...], spec: CampaignSpec, workers: int,
-              wall_s: float, compile_s: float, duration_s: float) -> dict[str, Any]:
+              wall_s: float, compile_s: float, duration_s: float, rule: Acceptance) -> dict[str, Any]:
     n = len(results)
     completed = [r for r in results if r["end_state"] == "COMPLETED"]
     acc = [r for r in results if r["accepted"]]
@@ -205,6 +206,7 @@ def summarize(results: list[dict[str, Any]], names: tuple[str, ...], spec: Campa
     return {
         "runs": n, "seed": spec.seed, "factor_range": list(spec.factor_range), "coefficients": list(names),
         "completed": len(completed), "accepted": len(acc), "accepted_fraction": len(acc) / n if n else math.nan,
+        "acceptance": rule.text,
         "max_error_ft": {"p50": _pct(err, 50), "p95": _pct(err, 95), "max": max(err, default=math.nan)},
         "max_deflection_deg": {"p50": _pct(defl, 50), "p95": _pct(defl, 95), "max": max(defl, default=math.nan)},
         "worst_run": None if worst is None else {"index": worst["index"], "factors": worst["factors"]},
@@ -233,7 +235,8 @@ def clopper_pearson(k: int, n: int, level: float = 0.95) -> list[float]:
 #: the metrics a campaign summarizes, with their components
 SUMMARY_METRICS = (("max_abs_error_ft", "xyz"), ("final_abs_error_ft", "xyz"), ("rms_error_ft", "xyz"),
                    ("max_abs_deflection_deg", "are"), ("chatter_deg_per_s", "are"), ("max_thrust_lbf", ""),
-                   ("max_abs_beta_deg", ""), ("saturated_fraction", ""))
+                   ("max_abs_beta_deg", ""), ("saturated_fraction", ""), ("max_abs_tracking_error_ft", "xyz"),
+                   ("final_abs_tracking_error_ft", "xyz"), ("max_abs_nav_error_ft", "xyz"))
 
 
 def _components(r: dict[str, Any], key: str, comps: str) -> list[tuple[str, float]]:

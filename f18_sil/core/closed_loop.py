@@ -38,9 +38,9 @@ from f18_sil.core.loop import (BAD_COMMAND, BAD_STATE, COMPLETED, N_AUG, SINGULA
 from f18_sil.core.schedule import Schedule
 from f18_sim.core.config import Key, keyed
 from f18_sim.core.envelope import Envelope, command_violation, state_violation
-from f18_sim.core.eom import IX, IZ, N_STATES, Plant, PlantOptions, engine_of
+from f18_sim.core.eom import IGAMMA, IV, IX, IZ, N_STATES, REFERENCE_STARTS, Plant, PlantOptions, engine_of
 from f18_sim.core.params import F18Params
-from f18_sim.core.sensors import SensorModel, SensorOptions
+from f18_sim.core.sensors import SensorModel, SensorOptions, measure_state
 from f18_sim.core.stepper import ACCEL_SOURCES, N_ROW_COLUMNS, PlantStepper, gust_series
 
 FloatArray = NDArray[np.float64]
@@ -112,9 +112,17 @@ class ClosedLoopConfig:
     envelope: Envelope = field(default_factory=Envelope)
     surface_limits: SurfaceLimits = SurfaceLimits()
     sensors: SensorOptions = SensorOptions()
+    #: the state at t = 0 minus the trim, in the state's units (scenario section ``initial``, f18_sim.core.eom)
+    initial_offset: tuple[float, ...] = (0.0,) * N_STATES
+    reference_start: str = "trim"  # initial.reference: trim or aircraft
 
     def __post_init__(self) -> None:
         RUN["duration_s"].check(self.duration_s, "duration_s")
+        if len(self.initial_offset) != N_STATES or not all(math.isfinite(v) for v in self.initial_offset):
+            raise ParameterError(out_of_range("initial", self.initial_offset, f"{N_STATES} finite offsets"))
+        if self.reference_start not in REFERENCE_STARTS:
+            raise ParameterError(out_of_range("initial.reference", self.reference_start,
+                                              f"one of {REFERENCE_STARTS}"))
         if self.accel_source not in ACCEL_SOURCES:
             raise ParameterError(out_of_range("outer.accel_source", self.accel_source, f"one of {ACCEL_SOURCES}"))
         if self.air_data_filter_s > 0.0 and self.accel_source not in ("observer", "measured"):
@@ -229,19 +237,30 @@ def schedule_of(cfg: ClosedLoopConfig) -> Schedule:
 def plant_stepper(cfg: ClosedLoopConfig, engine: str = "fast") -> PlantStepper:
     s = schedule_of(cfg)
     gusts = gust_series(cfg.plant_options, s.n_steps + 1, s.dt_s, cfg.truth.V0_ft_s)
-    return PlantStepper(Plant(cfg.truth, cfg.plant_options), 1.0 / cfg.rates.plant_hz, cfg.accel_source,
-                        jit_of(engine), gusts)
+    plant = Plant(cfg.truth, cfg.plant_options)
+    return PlantStepper(plant, 1.0 / cfg.rates.plant_hz, cfg.accel_source, jit_of(engine), gusts,
+                        plant.initial_state(cfg.initial_offset))
 
 
 def reference_stepper(cfg: ClosedLoopConfig, engine: str = "fast") -> ReferenceStepper:
-    """The reference from where the aircraft is at t = 0 as it knows it: the trim point, plus the navigation
-    solution's error at step 0 with sensors (a maneuver starts from the navigated position, so the position bias
-    is common to the aircraft and its reference and no step of it is commanded)."""
-    X1_0 = np.array([0.0, 0.0, -cfg.truth.H_ft])
-    if cfg.sensors.on:
-        X1_0 = X1_0 + sensor_model(cfg, "reference").errors[0, 0:3]
+    """The reference from where the aircraft is, or is planned to be, at t = 0 as it knows it. ``initial.reference
+    = trim``: the trim point (an ``initial`` offset is an initial tracking error), plus the navigation solution's
+    error at step 0 with sensors (a maneuver starts from the navigated position, so the position bias is common to
+    the aircraft and its reference and no step of it is commanded). ``aircraft``: engaged on the aircraft's state at
+    step 0 as the loops see it (position, V, chi, gamma; through the sensors when they are on)."""
+    V_chi_gamma_0 = None
+    if cfg.reference_start == "aircraft":
+        xm = Plant(cfg.truth, cfg.plant_options).initial_state(cfg.initial_offset)
+        if cfg.sensors.on:
+            x0, xm = xm, np.empty(N_STATES)
+            measure_state(x0, 0, sensor_model(cfg, "reference").errors, xm)
+        X1_0, V_chi_gamma_0 = xm[IX:IZ + 1], [float(v) for v in xm[IV:IGAMMA + 1]]
+    else:
+        X1_0 = np.array([0.0, 0.0, -cfg.truth.H_ft])
+        if cfg.sensors.on:
+            X1_0 = X1_0 + sensor_model(cfg, "reference").errors[0, 0:3]
     return ReferenceStepper(ReferenceGenerator(cfg.profile, cfg.ref_lambdas_per_s), 1.0 / cfg.rates.plant_hz,
-                            [float(v) for v in X1_0], jit_of(engine))
+                            [float(v) for v in X1_0], jit_of(engine), V_chi_gamma_0)
 
 
 def sensor_model(cfg: ClosedLoopConfig, engine: str = "fast") -> SensorModel:
@@ -360,6 +379,10 @@ def simulate_continuous(cfg: ClosedLoopConfig, engine: str = "fast",
     if cfg.sensors.on:
         raise ParameterError(out_of_range("sensors.model", cfg.sensors.model,
                                           "'none' in continuous mode (the errors are sampled at the plant rate)"))
+    if any(cfg.initial_offset):
+        raise ParameterError(out_of_range("initial", "an offset from the trim", "none in continuous mode (its "
+                                          "Eq. (43) filter starts at rest on a zero omega_v: an initial error makes "
+                                          "omega_v_dot a step at t = 0)"))
     run = jit_of(engine)(run_continuous)
     # inner.omega_v_dot_source is the multirate rate transition; here omega_v is continuous and Eq. (43) is used
     dt = 1.0 / cfg.rates.continuous_hz
@@ -370,8 +393,8 @@ def simulate_continuous(cfg: ClosedLoopConfig, engine: str = "fast",
     inner = InnerController(cfg.nominal_inner, cfg.inner)
     n_steps = int(round(cfg.duration_s * cfg.rates.continuous_hz))
     z = np.zeros(N_AUG)
-    z[Z_PLANT:Z_PLANT + N_STATES] = plant.trim_state()
-    z[Z_REF:Z_REF + 12] = refgen.initial_state(z[IX:IZ + 1])
+    z[Z_PLANT:Z_PLANT + N_STATES] = plant.initial_state(cfg.initial_offset)
+    z[Z_REF:Z_REF + 12] = refgen.initial_state(plant.trim_state()[IX:IZ + 1])  # the planned start (as multirate)
     lims = cfg.surface_limits
     lo, hi = (np.asarray(b, dtype=float) for b in lims.bounds(cfg.truth.delta_e_trim_rad, dt)[:2])
     out = Series.empty(n_steps + 1)

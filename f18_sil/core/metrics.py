@@ -8,6 +8,7 @@ simulated time [deg/s] computed on the samples given (the plant rate in multirat
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -132,17 +133,64 @@ def deflection_range_deg(delta_rad: FloatArray, trim_rad: tuple = (0.0, 0.0, 0.0
     return [[float(d[:, i].min()), float(d[:, i].max())] for i in range(3)]
 
 
-def accepted(metrics: dict[str, Any], delta_range_deg: list[list[float]], is_turn: bool) -> tuple[bool, str]:
-    """The study's acceptance: bounded, max error within 10 ft, a turn's final error below 0.01 ft, deflections
-    within the ranges above. Returns (accepted, why)."""
+#: The realistic presets' bounds (docs/REALISM.md, tests/unit/test_realistic.py): chatter [deg/s] of any surface.
+ACCEPT_MAX_CHATTER_DEG_S = 5.0
+
+
+@dataclass(frozen=True)
+class Acceptance:
+    """When a run is accepted. ``paper``: the paper study's bounds (docs/RESULTS.md): bounded, the true position
+    error within 10 ft, a turn's final error below 0.01 ft, the deflections within the study's ranges.
+    ``realistic`` (a run in turbulence or with sensors, where a final error of 0.01 ft is below the gusts and the
+    navigation error): bounded, the error as the aircraft navigates within 10 ft (the true one carries the GPS
+    bias, which no controller sees), never on maximum thrust, chatter below 5 deg/s, the same deflection ranges."""
+
+    kind: str  # "paper" or "realistic"
+    is_turn: bool
+
+    @property
+    def text(self) -> str:
+        """The rule in words (summary.json's ``acceptance``)."""
+        ranges = ", ".join(f"{n} in [{lo:g}, {hi:g}] deg" for n, (lo, hi) in ACCEPT_DEFLECTION_RANGE_DEG.items())
+        if self.kind == "paper":
+            final = f", final error < {ACCEPT_FINAL_TURN_ERROR_FT:g} ft" if self.is_turn else ""
+            return f"paper: completed, max true error <= {ACCEPT_MAX_ERROR_FT:g} ft{final}, {ranges}"
+        return (f"realistic: completed, max error as navigated <= {ACCEPT_MAX_ERROR_FT:g} ft, 0 s at maximum "
+                f"thrust, chatter < {ACCEPT_MAX_CHATTER_DEG_S:g} deg/s, {ranges}")
+
+
+def navigated_error_ft(metrics: dict[str, Any]) -> list[float]:
+    """The max position error the controller can act on, x, y, z [ft]: as the aircraft navigates with sensors
+    (``max_abs_tracking_error_ft``), else the true one (they are the same)."""
+    return metrics["max_abs_tracking_error_ft"] or metrics["max_abs_error_ft"]
+
+
+def acceptance_of(resolved: dict[str, Any]) -> Acceptance:
+    """The rule for runs of the resolved scenario ``resolved``: ``realistic`` in turbulence or with sensors,
+    else ``paper``."""
+    noisy = resolved["turbulence"]["severity"] != "none" or resolved["sensors"]["model"] != "none"
+    return Acceptance("realistic" if noisy else "paper", resolved["maneuver"]["type"] == "turn")
+
+
+def accepted(metrics: dict[str, Any], delta_range_deg: list[list[float]], rule: Acceptance) -> tuple[bool, str]:
+    """Whether a run's ``metrics`` and deflection ranges meet ``rule``. Returns (accepted, why)."""
     m = metrics
     why = []
     if m["diverged"]:
         why.append("diverged")
-    if max(m["max_abs_error_ft"]) > ACCEPT_MAX_ERROR_FT:
-        why.append(f"max error {max(m['max_abs_error_ft']):.3g} ft > {ACCEPT_MAX_ERROR_FT:g}")
-    if is_turn and max(m["final_abs_error_ft"]) >= ACCEPT_FINAL_TURN_ERROR_FT:
-        why.append(f"final error {max(m['final_abs_error_ft']):.3g} ft >= {ACCEPT_FINAL_TURN_ERROR_FT:g}")
+    if rule.kind == "realistic":
+        err = navigated_error_ft(m)
+        if max(err) > ACCEPT_MAX_ERROR_FT:
+            why.append(f"max error as navigated {max(err):.3g} ft > {ACCEPT_MAX_ERROR_FT:g}")
+        if m["thrust_limit_s"] and m["thrust_limit_s"][1] > 0.0:
+            why.append(f"{m['thrust_limit_s'][1]:.3g} s at maximum thrust")
+        if max(m["chatter_deg_per_s"]) >= ACCEPT_MAX_CHATTER_DEG_S:
+            why.append(f"chatter {max(m['chatter_deg_per_s']):.3g} deg/s >= {ACCEPT_MAX_CHATTER_DEG_S:g}")
+    else:
+        if max(m["max_abs_error_ft"]) > ACCEPT_MAX_ERROR_FT:
+            why.append(f"max error {max(m['max_abs_error_ft']):.3g} ft > {ACCEPT_MAX_ERROR_FT:g}")
+        if rule.is_turn and max(m["final_abs_error_ft"]) >= ACCEPT_FINAL_TURN_ERROR_FT:
+            why.append(f"final error {max(m['final_abs_error_ft']):.3g} ft >= {ACCEPT_FINAL_TURN_ERROR_FT:g}")
     for (name, (lo, hi)), (dmin, dmax) in zip(ACCEPT_DEFLECTION_RANGE_DEG.items(), delta_range_deg):
         if dmin < lo or dmax > hi:
             why.append(f"{name} range [{dmin:.3g}, {dmax:.3g}] beyond [{lo}, {hi}] deg")

@@ -27,7 +27,7 @@ from f18_sim.core.derivation import derive_params
 from f18_sim.core.engine import ENGINE_KEYS, EngineOptions, engine_constants, thrust_available
 from f18_sim.core.sensors import SENSOR_KEYS, SensorOptions
 from f18_sim.core.turbulence import TURBULENCE_KEYS
-from f18_sim.core.eom import ATMOSPHERES, PlantOptions
+from f18_sim.core.eom import ATMOSPHERES, INITIAL_KEYS, PlantOptions, initial_offset
 from f18_sim.core.params import AERO_COEFFICIENTS, M_ALPHA_CHOICES, F18Params, load_params
 
 PAPER_PRESETS = ("paper-fc1-turn", "paper-fc1-helix", "paper-fc2-turn", "paper-fc2-helix")
@@ -105,7 +105,8 @@ UNCERTAINTY_KEYS = (
 #: section -> its keys, in the order docs/SCENARIOS.md lists them (None: the top level)
 SECTIONS: tuple[tuple[str | None, tuple[Key, ...]], ...] = (
     (None, SCENARIO_KEYS[:2] + RUN_KEYS + SCENARIO_KEYS[2:]), ("flight_condition", FLIGHT_CONDITION_KEYS),
-    ("params", PARAMS_KEYS), ("maneuver", MANEUVER_KEYS), ("reference", REFERENCE_KEYS), ("rates", RATES_KEYS),
+    ("params", PARAMS_KEYS), ("initial", INITIAL_KEYS), ("maneuver", MANEUVER_KEYS), ("reference", REFERENCE_KEYS),
+    ("rates", RATES_KEYS),
     ("outer", OUTER_KEYS), ("inner", INNER_KEYS), ("actuators", ACTUATOR_KEYS), ("engine", ENGINE_KEYS),
     ("turbulence", TURBULENCE_KEYS), ("sensors", SENSOR_KEYS), ("uncertainty", UNCERTAINTY_KEYS))
 SCHEMA: dict[str, Any] = {}
@@ -390,7 +391,8 @@ def build(doc: dict[str, Any], truth: F18Params | None = None) -> Scenario:
                                        r["turbulence"]["severity"], int(r["turbulence"]["seed"])),
             accel_source=o["accel_source"], accel_observer_s=float(o["accel_observer_s"]),
             air_data_filter_s=float(o["air_data_filter_s"]), surface_limits=limits,
-            sensors=SensorOptions.of(r["sensors"]))
+            sensors=SensorOptions.of(r["sensors"]), initial_offset=initial_offset(r["initial"]),
+            reference_start=r["initial"]["reference"])
     except ScenarioError:
         raise
     except F18SilError as exc:  # ParameterError from a dataclass: same message, scenario error class

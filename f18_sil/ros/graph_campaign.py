@@ -19,6 +19,7 @@ from typing import Any
 
 from f18_sil.core.campaign import CampaignSpec, draw_factors, summarize
 from f18_sil.core.errors import ScenarioError
+from f18_sil.core.metrics import Acceptance
 
 
 def run_overrides(names: tuple[str, ...], factors: dict[str, float]) -> list[str]:
@@ -29,7 +30,7 @@ def run_overrides(names: tuple[str, ...], factors: dict[str, float]) -> list[str
 
 
 def launch_run(scenario: str, sets: list[str], node_specs: list[str], bag_root: Path, index: int,
-               names: tuple[str, ...], spec: CampaignSpec, is_turn: bool, timeout_s: float) -> dict[str, Any]:
+               names: tuple[str, ...], spec: CampaignSpec, rule: Acceptance, timeout_s: float) -> dict[str, Any]:
     """Run ``index`` through the graph; its row (as run_one's, with the bag's folder)."""
     from f18_sil.bag import BagError, bag_metrics, read_bag
     from f18_sil.core.metrics import accepted, deflection_range_deg
@@ -54,13 +55,13 @@ def launch_run(scenario: str, sets: list[str], node_specs: list[str], bag_root: 
         raise ScenarioError(f"campaign run {index}: the launch left no readable bag: {exc}") from None
     metrics = bag_metrics(c)
     rng_deg = deflection_range_deg(c.series["delta_rad"])
-    ok, why = accepted(metrics, rng_deg, is_turn)
+    ok, why = accepted(metrics, rng_deg, rule)
     row.update(end_state=c.end_state, reason=c.reason, metrics=metrics, delta_range_deg=rng_deg, accepted=ok,
                why=why, bag=str(Path(m.group(1)).relative_to(bag_root.parent)))
     return row
 
 
-def run_graph_campaign(scenario: str, sets: list[str], node_specs: list[str], is_turn: bool, spec: CampaignSpec,
+def run_graph_campaign(scenario: str, sets: list[str], node_specs: list[str], rule: Acceptance, spec: CampaignSpec,
                        default_names: tuple[str, ...], bag_root: Path, duration_s: float,
                        progress: Any = None) -> dict[str, Any]:
     """Every run of ``spec`` as a launch, ``spec.workers`` at a time (default 1: a launch is five processes);
@@ -74,13 +75,13 @@ def run_graph_campaign(scenario: str, sets: list[str], node_specs: list[str], is
     t0 = time.perf_counter()
     results: list[dict[str, Any]] = []
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(launch_run, scenario, sets, node_specs, bag_root, i, names, spec, is_turn, timeout_s)
+        futures = [pool.submit(launch_run, scenario, sets, node_specs, bag_root, i, names, spec, rule, timeout_s)
                    for i in range(spec.runs)]
         for f in futures:
             results.append(f.result())
             if progress:
                 progress(len(results), spec.runs)
-    s = summarize(results, names, spec, workers, time.perf_counter() - t0, 0.0, duration_s)
+    s = summarize(results, names, spec, workers, time.perf_counter() - t0, 0.0, duration_s, rule)
     s["through"] = "the ROS 2 graph (f18-sil launch per run)"
     s["nodes"] = {n.partition("=")[0]: n.partition("=")[2] for n in node_specs}
     return {"runs": results, "summary": s}

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from f18_sim.core.atmosphere import isa_density
+from f18_sim.core.config import Key
 from f18_sim.core.engine import ENGINE_COEFFICIENTS, EngineOptions, engine_constants, engine_thrust_rate
 from f18_sim.core.errors import ParameterError, out_of_range
 from f18_sim.core.params import F18Params
@@ -27,6 +28,44 @@ STATE_NAMES = ("x_ft", "y_ft", "z_ft", "V_ft_s", "chi_rad", "gamma_rad", "mu_rad
                "p_rad_s", "q_rad_s", "r_rad_s", "T_lbf")
 
 FloatArray = NDArray[np.float64]
+
+#: The initial state's offsets from the trim (scenario section ``initial``), one per state in state order, declared
+#: once; angles and rates in degrees here, in radians in the state.
+OFFSET_KEYS = (
+    Key("dx_ft", "number", 0.0, "north position at t = 0 from the trim point", "ft", lo=-20000.0, hi=20000.0,
+        lo_open=False),
+    Key("dy_ft", "number", 0.0, "east position at t = 0 from the trim point", "ft", lo=-20000.0, hi=20000.0,
+        lo_open=False),
+    Key("dz_ft", "number", 0.0, "down position at t = 0 from the trim point (NED: positive is lower)", "ft",
+        lo=-20000.0, hi=20000.0, lo_open=False),
+    Key("dV_ft_s", "number", 0.0, "airspeed at t = 0 minus V0", "ft/s", lo=-300.0, hi=300.0, lo_open=False),
+    Key("dchi_deg", "number", 0.0, "heading at t = 0 (trim: 0)", "deg", lo=-180.0, hi=180.0, lo_open=False),
+    Key("dgamma_deg", "number", 0.0, "flight-path angle at t = 0 (trim: 0)", "deg", lo=-45.0, hi=45.0,
+        lo_open=False),
+    Key("dmu_deg", "number", 0.0, "bank angle at t = 0 (trim: 0)", "deg", lo=-90.0, hi=90.0, lo_open=False),
+    Key("dalpha_deg", "number", 0.0, "angle of attack at t = 0 minus alpha0", "deg", lo=-15.0, hi=15.0,
+        lo_open=False),
+    Key("dbeta_deg", "number", 0.0, "sideslip at t = 0 (trim: 0)", "deg", lo=-15.0, hi=15.0, lo_open=False),
+    Key("dp_deg_s", "number", 0.0, "roll rate at t = 0 (trim: 0)", "deg/s", lo=-90.0, hi=90.0, lo_open=False),
+    Key("dq_deg_s", "number", 0.0, "pitch rate at t = 0 (trim: 0)", "deg/s", lo=-90.0, hi=90.0, lo_open=False),
+    Key("dr_deg_s", "number", 0.0, "yaw rate at t = 0 (trim: 0)", "deg/s", lo=-90.0, hi=90.0, lo_open=False),
+    Key("dT_lbf", "number", 0.0, "thrust at t = 0 minus the trim thrust", "lbf", lo=-20000.0, hi=20000.0,
+        lo_open=False),
+)
+REFERENCE_STARTS = ("trim", "aircraft")
+INITIAL_KEYS = OFFSET_KEYS + (
+    Key("reference", "choice", "trim", "where the reference starts: trim (the planned start, the trim point at V0, "
+        "heading 0, level: an offset is an initial tracking error the loops must remove) or aircraft (engaged on "
+        "the aircraft's position, V, chi and gamma at t = 0 as it measures them; its filters then bring them to "
+        "the commands)", choices=REFERENCE_STARTS),)
+#: per state, the factor from the key's unit to the state's
+OFFSET_TO_STATE = tuple(math.pi / 180.0 if k.unit.startswith("deg") else 1.0 for k in OFFSET_KEYS)
+
+
+def initial_offset(values: dict[str, float]) -> tuple[float, ...]:
+    """The offsets of section ``initial`` (key -> value in the key's unit) as a state offset, shape (13,), in
+    the state's units."""
+    return tuple(float(values.get(k.name, 0.0)) * f for k, f in zip(OFFSET_KEYS, OFFSET_TO_STATE))
 
 
 def euler_angles(chi: float, gamma: float, mu: float, alpha: float, beta: float) -> tuple[float, float]:
@@ -221,6 +260,15 @@ class Plant:
         x = np.zeros(N_STATES)
         x[IX], x[IY], x[IZ] = x0_ft, y0_ft, -p.H_ft
         x[IV], x[IALPHA], x[IT] = p.V0_ft_s, p.alpha0_rad, p.thrust_trim_lbf
+        return x
+
+    def initial_state(self, offset: tuple[float, ...] | None = None) -> FloatArray:
+        """The state at t = 0: the trim plus ``offset`` (shape (13,), the state's units; None: the trim)."""
+        x = self.trim_state()
+        if offset is not None and any(offset):
+            if len(offset) != N_STATES:
+                raise ParameterError(out_of_range("initial", f"{len(offset)} offsets", f"{N_STATES}, one per state"))
+            x = x + np.asarray(offset, dtype=float)
         return x
 
 

@@ -124,10 +124,12 @@ def accel_coefficients(plant: Plant, accel_source: str) -> tuple:
 
 class PlantStepper:
     """The plant's state and step counter; ``jit`` compiles the step functions (identity: the readable engine).
-    ``gusts``: the run's unit gust series (:func:`gust_series`; None: still air)."""
+    ``gusts``: the run's unit gust series (:func:`gust_series`; None: still air); ``x0``: the state at step 0
+    (None: the trim)."""
 
     def __init__(self, plant: Plant, dt_s: float, accel_source: str = "measured_no_surface",
-                 jit: Callable = lambda f: f, gusts: FloatArray | None = None) -> None:  # type: ignore[type-arg]
+                 jit: Callable = lambda f: f, gusts: FloatArray | None = None,  # type: ignore[type-arg]
+                 x0: FloatArray | None = None) -> None:
         if accel_source not in ACCEL_SOURCES:
             raise ValueError(f"accel_source = {accel_source!r}; allowed: {ACCEL_SOURCES}")
         self.plant = plant
@@ -139,7 +141,7 @@ class PlantStepper:
         self._gust_at = jit(gust_at)
         self.gusts = np.zeros((1, 3)) if gusts is None else np.ascontiguousarray(gusts, dtype=float)
         self.k = 0
-        self.x = plant.trim_state()
+        self.x = plant.trim_state() if x0 is None else np.array(x0, dtype=float)
 
     def gust(self, k: int, x: FloatArray) -> FloatArray:
         """The gust (u_g, v_g, w_g) [ft/s] at step ``k`` and state ``x``."""

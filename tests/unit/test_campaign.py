@@ -11,6 +11,9 @@ import pytest
 from f18_sil.core import scenario as sc
 from f18_sil.core.campaign import CampaignSpec, draw_factors, run_campaign, run_one
 from f18_sil.core.errors import ScenarioError
+from f18_sil.core.metrics import Acceptance
+
+PAPER_TURN = Acceptance("paper", True)
 
 NAMES = ("C_Lalpha", "C_LV", "C_Dalpha", "C_DV", "C_Qbeta", "C_QV")
 
@@ -24,11 +27,11 @@ def test_draws_are_per_run_and_in_range():
 
 def test_campaign_is_independent_of_the_worker_count_and_each_run_reproduces_alone():
     cfg = sc.load("paper-fc1-turn", ["duration_s=12"]).config  # past the maneuver start at 10 s
-    one = run_campaign(cfg, True, CampaignSpec(runs=4, seed=5, workers=1), NAMES)
-    two = run_campaign(cfg, True, CampaignSpec(runs=4, seed=5, workers=2), NAMES)
+    one = run_campaign(cfg, PAPER_TURN, CampaignSpec(runs=4, seed=5, workers=1), NAMES)
+    two = run_campaign(cfg, PAPER_TURN, CampaignSpec(runs=4, seed=5, workers=2), NAMES)
     strip = [{k: v for k, v in r.items() if k != "wall_s"} for r in one["runs"]]
     assert strip == [{k: v for k, v in r.items() if k != "wall_s"} for r in two["runs"]]
-    alone = run_one(cfg, True, 5, 2, NAMES, (0.3, 1.7))
+    alone = run_one(cfg, PAPER_TURN, 5, 2, NAMES, (0.3, 1.7))
     assert alone["metrics"] == one["runs"][2]["metrics"] and alone["factors"] == one["runs"][2]["factors"]
     # the draw really changes the design model: different runs, different errors
     assert one["runs"][0]["metrics"]["max_abs_error_ft"] != one["runs"][1]["metrics"]["max_abs_error_ft"]
