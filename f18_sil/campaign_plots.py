@@ -50,7 +50,7 @@ def campaign_figures(rows: list[dict[str, Any]], names: tuple[str, ...] | list[s
     done = [r for r in rows if r["end_state"] == "COMPLETED"]
     # histograms
     fig, axes = plt.subplots(2, 3, figsize=(12, 6.5))
-    nav = bool(done) and done[0]["metrics"]["max_abs_tracking_error_ft"] is not None
+    nav = bool(done) and done[0]["metrics"].get("max_abs_tracking_error_ft") is not None
     panels = [(navigated_error_ft, i, f"max |E_r| {a} [ft]{' (as navigated)' if nav else ''}")
               for i, a in enumerate("xyz")]
     panels += [(lambda m: m["max_abs_deflection_deg"], i, f"max |delta_{a}| [deg]") for i, a in enumerate("are")]

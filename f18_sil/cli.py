@@ -74,7 +74,7 @@ def _bar(total: float, label: str, unit: str, args: argparse.Namespace) -> Any:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from f18_sil.core import scenario as sc
-    from f18_sil.core.closed_loop import simulate
+    from f18_sil.core.closed_loop import check_continuous, simulate
     from f18_sil.core.errors import F18SilError, ScenarioError
     from f18_sil.core.metrics import PAPER_RESULTS, engine_verdict, metrics_of_run, metrics_table
 
@@ -84,6 +84,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         out_dir = _out_dir(args.out, args.overwrite, "simulate")
         scen = sc.load(args.scenario, args.set, args.mode)
         check_reference(scen.config)  # condition (14) along the whole reference, before anything runs
+        if scen.mode == "continuous":
+            check_continuous(scen.config)
     except F18SilError as exc:
         print(f"f18-sil simulate: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

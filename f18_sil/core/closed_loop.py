@@ -361,11 +361,8 @@ def simulate_multirate(cfg: ClosedLoopConfig, engine: str = "fast") -> RunResult
 
 
 # --- continuous ------------------------------------------------------------------------------------------------------
-def simulate_continuous(cfg: ClosedLoopConfig, engine: str = "fast",
-                        progress: Callable[[int, int], None] | None = None) -> RunResult:
-    """The paper's continuous-time closed loop, RK4 at ``rates.continuous_hz`` with the laws in the ODE:
-    :func:`f18_sil.core.loop.run_continuous`, compiled (``fast``) or as written (``reference``), 1% of the run
-    per call so that ``progress`` hears of it."""
+def check_continuous(cfg: ClosedLoopConfig) -> None:
+    """Raise ParameterError naming the first setting the continuous mode does not define (before anything runs)."""
     if cfg.accel_source in ("measured", "observer"):
         raise ParameterError(f"outer.accel_source = '{cfg.accel_source}' is not defined in continuous mode (an "
                              "algebraic loop through the elevator lift); allowed there: 'design', "
@@ -383,6 +380,14 @@ def simulate_continuous(cfg: ClosedLoopConfig, engine: str = "fast",
         raise ParameterError(out_of_range("initial", "an offset from the trim", "none in continuous mode (its "
                                           "Eq. (43) filter starts at rest on a zero omega_v: an initial error makes "
                                           "omega_v_dot a step at t = 0)"))
+
+
+def simulate_continuous(cfg: ClosedLoopConfig, engine: str = "fast",
+                        progress: Callable[[int, int], None] | None = None) -> RunResult:
+    """The paper's continuous-time closed loop, RK4 at ``rates.continuous_hz`` with the laws in the ODE:
+    :func:`f18_sil.core.loop.run_continuous`, compiled (``fast``) or as written (``reference``), 1% of the run
+    per call so that ``progress`` hears of it."""
+    check_continuous(cfg)
     run = jit_of(engine)(run_continuous)
     # inner.omega_v_dot_source is the multirate rate transition; here omega_v is continuous and Eq. (43) is used
     dt = 1.0 / cfg.rates.continuous_hz

@@ -162,7 +162,7 @@ class Acceptance:
 def navigated_error_ft(metrics: dict[str, Any]) -> list[float]:
     """The max position error the controller can act on, x, y, z [ft]: as the aircraft navigates with sensors
     (``max_abs_tracking_error_ft``), else the true one (they are the same)."""
-    return metrics["max_abs_tracking_error_ft"] or metrics["max_abs_error_ft"]
+    return metrics.get("max_abs_tracking_error_ft") or metrics["max_abs_error_ft"]
 
 
 def acceptance_of(resolved: dict[str, Any]) -> Acceptance:

@@ -26,8 +26,9 @@ from f18_sim.core.config import Key
 #: Which scenario sections each node declares (the rest of a document takes the schema defaults there).
 NODE_SECTIONS = {
     "plant": ("name", "duration_s", "flight_condition", "params", "rates", "outer.accel_source", "engine",
-              "turbulence", "sensors"),  # sensors: nav/odom, the navigation solution
-    "reference": ("name", "duration_s", "flight_condition", "params", "rates", "maneuver", "reference", "sensors"),
+              "turbulence", "sensors", "initial"),  # sensors: nav/odom, the navigation solution
+    "reference": ("name", "duration_s", "flight_condition", "params", "rates", "maneuver", "reference", "sensors",
+                  "initial"),  # initial: where the reference starts
     "outer": ("name", "duration_s", "flight_condition", "params", "rates", "uncertainty", "outer", "engine",
               "sensors"),
     "inner": ("name", "duration_s", "flight_condition", "params", "rates", "uncertainty", "inner", "actuators",

@@ -20,6 +20,7 @@ from f18_sil.core.wire_units import STATE_SCALE, as_recorded
 from f18_sil.ros.launch import domain_lease, prepare_run
 from f18_sil.ros.run import run_composed
 from f18_sim.core.engine import thrust_available
+from f18_sim.core.eom import Plant
 
 SETTING = ["uncertainty.factor=0.7", "inner.omega_v_dot_source=foh"]
 
@@ -494,6 +495,27 @@ def test_a_realistic_preset_in_the_graph_equals_the_core(tmp_path):
                                                     "sensors.model=none"]).config, "multirate")
     assert np.max(np.abs(exact.delta_rad - core.delta_rad)) > 1e-5
     _assert_nav_odom_is_the_measured_state(contents, scen, core)
+
+
+@pytest.mark.parametrize("start", ["trim", "aircraft"])
+def test_an_initial_state_off_the_trim_in_the_graph_equals_the_core(tmp_path, start):
+    """realistic-fc1-turn, 3 s with the turn from 1 s, started off the trim in every state (scenario section
+    ``initial``), the reference at the planned start or engaged on the aircraft as its sensors see it: the plant node
+    starts at that state and the reference node at that reference, and the bag equals the core's run bit for bit."""
+    over = ["duration_s=3", "maneuver.t_start_s=1", "initial.dx_ft=3", "initial.dy_ft=-2", "initial.dz_ft=4",
+            "initial.dV_ft_s=5", "initial.dchi_deg=1", "initial.dgamma_deg=0.5", "initial.dmu_deg=2",
+            "initial.dalpha_deg=0.3", "initial.dbeta_deg=-0.3", "initial.dp_deg_s=1", "initial.dq_deg_s=-1",
+            "initial.dr_deg_s=0.5", "initial.dT_lbf=200", f"initial.reference={start}"]
+    scen = sc.load("realistic-fc1-turn", over)
+    contents, core = _composed_run(scen, tmp_path, f"initial-{start}")
+    s = contents.series
+    np.testing.assert_array_equal(s["x"], core.x)
+    np.testing.assert_array_equal(s["delta_rad"], core.delta_rad)
+    np.testing.assert_array_equal(s["X1r_ft"], core.X1r_ft)
+    trim = Plant(scen.config.truth, scen.config.plant_options).trim_state()  # the offsets are really in the run
+    assert abs(core.x[0, 3] - trim[3] - 5.0) < 1e-9 and abs(core.x[0, 12] - trim[12] - 200.0) < 1e-9
+    gap = np.abs(core.x[0, 0:3] - core.X1r_ft[0])
+    assert (gap.max() > 2.0) if start == "trim" else (gap.max() < 30.0)  # engaged: only the GPS error of step 0
 
 
 def _assert_nav_odom_is_the_measured_state(contents, scen, core) -> None:  # type: ignore[no-untyped-def]

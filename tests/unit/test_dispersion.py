@@ -63,6 +63,28 @@ def test_run_values_map_each_dimension_to_its_key(tmp_path):
     assert again.nominal_outer == cfg.nominal_outer and again.rates.command_delay_steps == 2
 
 
+def test_initial_conditions_disperse_as_keys_and_move_run_is_initial_state(tmp_path):
+    """initial.* keys are dimensions like any number key: run i's plant starts at the trim plus its drawn offsets
+    (degrees to radians), and the engaged reference (``set``) starts on it."""
+    from f18_sil.core.closed_loop import plant_stepper, reference_stepper
+    from f18_sim.core.eom import IMU, IQ, IZ, Plant
+
+    cf, scen = _file(tmp_path, set=["duration_s=12", "initial.reference=aircraft"], dispersions=[
+        {"key": "initial.dz_ft", "range": [-100.0, 100.0]}, {"key": "initial.dmu_deg", "range": [-10.0, 10.0]},
+        {"key": "initial.dq_deg_s", "range": [-4.0, 4.0]}])
+    u = samples(cf)
+    trim = Plant(scen.config.truth).trim_state()
+    for i in (0, 7):
+        v = run_values(cf, u[i], i)
+        assert v["initial.dz_ft"] == -100.0 + 200.0 * u[i, 0]
+        cfg = scenario_of_run(scen.resolved, scen.config.truth, overrides(cf, v)).config
+        x0 = plant_stepper(cfg, "reference").x
+        assert x0[IZ] == trim[IZ] + v["initial.dz_ft"]
+        assert x0[IMU] == pytest.approx(math.radians(v["initial.dmu_deg"]), rel=1e-15)
+        assert x0[IQ] == pytest.approx(math.radians(v["initial.dq_deg_s"]), rel=1e-15)
+        assert reference_stepper(cfg, "reference").r[11] == x0[IZ]
+
+
 @pytest.mark.parametrize("change, field", [
     ({"runs": 0}, "campaign file: runs"),
     ({"sampling": "halton"}, "campaign file: sampling"),
