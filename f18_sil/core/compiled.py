@@ -9,6 +9,11 @@ uncompiled; an edit of a law changes both.
 The compiled code is cached on disk (numba ``cache=True``) in a directory keyed by a hash of every source file
 listed here: numba itself checks only the time stamp of the file the entry point is defined in, and the laws it
 inlines live in other files. Set ``NUMBA_CACHE_DIR`` to put the cache elsewhere.
+
+The entry points compile with numba's ``error_model="numpy"``: a division by zero gives inf or nan, as numpy's does
+(and the envelope check ends the run on it), instead of a check and a Python exception at every division; the
+arithmetic is the same, so the results are bit for bit those of the Python error model, and faster
+(docs/PERFORMANCE.md).
 """
 
 from __future__ import annotations
@@ -71,6 +76,7 @@ def _cache_dir() -> str:
 
 
 _compiled: dict[Callable[..., Any], Callable[..., Any]] = {}
+JIT_OPTIONS = {"cache": True, "error_model": "numpy"}
 
 
 def jit(fn: Callable[..., Any]) -> Callable[..., Any]:
@@ -78,12 +84,12 @@ def jit(fn: Callable[..., Any]) -> Callable[..., Any]:
     compiles it on its first call, or loads it from the cache."""
     if fn not in _compiled:
         if os.environ.get("NUMBA_CACHE_DIR"):
-            _compiled[fn] = numba.njit(cache=True)(fn)
+            _compiled[fn] = numba.njit(**JIT_OPTIONS)(fn)
         else:
             saved = numba.config.CACHE_DIR
             numba.config.CACHE_DIR = _cache_dir()
             try:
-                _compiled[fn] = numba.njit(cache=True)(fn)
+                _compiled[fn] = numba.njit(**JIT_OPTIONS)(fn)
             finally:
                 numba.config.CACHE_DIR = saved
     return _compiled[fn]
