@@ -27,9 +27,9 @@ N_ROW_COLUMNS = 2 + N_STATES + 3
 
 def rk4_plant(x, da: float, dr: float, de: float, thrust_rate: float, gust, c: tuple, dt: float, out) -> None:  # type: ignore[no-untyped-def]
     """x(k + 1) into ``out``: one classical Runge-Kutta step of Eqs. (1)-(5) with the inputs and the gust
-    (u_g, v_g, w_g) held."""
+    (u_g, v_g, w_g) held. ``out`` (not ``x`` itself) holds the stages' states first: no allocation per step."""
     n = x.shape[0]
-    s = np.empty(n)
+    s = out
     ug, vg, wg = gust[0], gust[1], gust[2]
     k1 = gust_rhs(x, da, dr, de, thrust_rate, ug, vg, wg, c)
     for i in range(n):
