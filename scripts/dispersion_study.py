@@ -59,7 +59,9 @@ DISPERSIONS = [
     {"key": "turbulence.seed", "seed": True},
     {"key": "sensors.seed", "seed": True},
 ]
-FIGURES = ("boundary.png", "inputs.png", "histograms.png")
+FIGURES = ("boundary.png", "inputs.png")
+#: the bounds of the realistic rule, as the start of each part of a run's ``why``
+REASONS = ("diverged", "max error", "maximum thrust", "chatter", "range")
 DOC_JSON = ROOT / "docs" / "dispersion.json"
 FIG_DIR = ROOT / "docs" / "figures" / "dispersion"
 
@@ -141,9 +143,6 @@ def render(data: dict) -> str:
     return "\n".join(L)
 
 
-REASONS = ("diverged", "max error", "maximum thrust", "chatter", "range")
-
-
 def reasons(campaign_dir: Path) -> dict[str, int]:
     """How many runs failed each bound (by the start of each reason in ``why``)."""
     import csv
@@ -205,7 +204,7 @@ def main() -> int:
         if not args.from_json:
             FIG_DIR.mkdir(parents=True, exist_ok=True)
             for c in data["cases"]:
-                for name in FIGURES[:2]:
+                for name in FIGURES:
                     shutil.copyfile(Path(c["dir"]) / "figures" / name, FIG_DIR / f"{c['case']}_{name}")
             DOC_JSON.write_text(json.dumps(data, indent=1) + "\n")
         replace_section(ROOT / "docs" / "RESULTS.md", "scripts/dispersion_study.py", text)

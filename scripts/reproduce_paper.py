@@ -299,42 +299,27 @@ def write_markdown(results: list[dict], path: Path, elapsed: float, quick: bool,
             L.append(f"| {hz} | " + " | ".join(", ".join(f"{v:.6g}" for v in m[k]) for k in
                                                ("max_abs_error_ft", "final_abs_error_ft", "max_abs_deflection_deg"))
                      + " |")
-    L += ["", *ladder_section(out), "", *dispersion_section(out)]
+    L += ["", *generated_section(out, "realism.py", "realism.json", "ladder_markdown", "Realism ladder"), "",
+          *generated_section(out, "dispersion_study.py", "dispersion.json", "render",
+                             "Dispersion study of the realistic presets")]
     path.write_text("\n".join(L) + "\n")
 
 
-def ladder_section(out: Path) -> list[str]:
-    """The realism ladder (scripts/realism.py) between its markers, rendered from ``out``/realism.json, so that
-    RESULTS.md keeps it when this script writes the file again."""
+def generated_section(out: Path, script: str, data_file: str, render: str, title: str) -> list[str]:
+    """The section ``script`` generates in RESULTS.md, between its markers, rendered by its function ``render`` from
+    ``out``/``data_file``, so that RESULTS.md keeps it when this script writes the file again."""
     import importlib.util
 
     from docsection import markers
 
-    spec = importlib.util.spec_from_file_location("realism", Path(__file__).with_name("realism.py"))
-    realism = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(realism)  # type: ignore[union-attr]
-    src = out / "realism.json"
-    body = (realism.ladder_markdown(json.loads(read_text_capped(src, "realism.json", 1 << 26))) if src.is_file()
-            else "## Realism ladder\n\nNot measured yet: `python scripts/realism.py --write-doc`.")
-    begin, end = markers("scripts/realism.py")
-    return [begin, "", body, "", end]
-
-
-def dispersion_section(out: Path) -> list[str]:
-    """The dispersion study (scripts/dispersion_study.py) between its markers, rendered from ``out``/dispersion.json,
-    so that RESULTS.md keeps it when this script writes the file again."""
-    import importlib.util
-
-    from docsection import markers
-
-    spec = importlib.util.spec_from_file_location("dispersion_study", Path(__file__).with_name("dispersion_study.py"))
-    study = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(study)  # type: ignore[union-attr]
-    src = out / "dispersion.json"
-    body = (study.render(json.loads(read_text_capped(src, "dispersion.json", 1 << 26))) if src.is_file()
-            else "## Dispersion study of the realistic presets\n\nNot measured yet: `python "
-                 "scripts/dispersion_study.py --work DIR --write-doc`.")
-    begin, end = markers("scripts/dispersion_study.py")
+    path = Path(__file__).with_name(script)
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)  # type: ignore[union-attr]
+    src = out / data_file
+    body = (getattr(module, render)(json.loads(read_text_capped(src, data_file, 1 << 26))) if src.is_file()
+            else f"## {title}\n\nNot measured yet: see `python scripts/{script} --help`.")
+    begin, end = markers(f"scripts/{script}")
     return [begin, "", body, "", end]
 
 
