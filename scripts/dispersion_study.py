@@ -8,6 +8,7 @@ realistic rule (f18_sil.core.metrics.Acceptance): completed, max error as naviga
 chatter below 5 deg/s, deflections within the study's ranges.
 
     python scripts/dispersion_study.py --work DIR [--runs N] [--cluster local:2] [--write-doc]
+    python scripts/dispersion_study.py --collect DIR --write-doc    # the campaigns already in DIR
     python scripts/dispersion_study.py --from-json --write-doc      # render docs/ again from docs/dispersion.json
 
 DIR must be new or empty: the campaigns are written there (DIR/<case>/) and kept; with --write-doc the summaries go
@@ -71,8 +72,8 @@ def campaign_file(case: str, runs: int) -> dict:
             "dispersions": DISPERSIONS}
 
 
-def run_case(case: str, runs: int, work: Path, cluster: str | None) -> dict:
-    """One case's campaign through the CLI, as a user runs it; its summary."""
+def run_case(case: str, runs: int, work: Path, cluster: str | None) -> None:
+    """One case's campaign through the CLI, as a user runs it, into ``work``/``case``."""
     d = work / case
     d.mkdir()
     f = d / "campaign-file.yaml"
@@ -84,8 +85,22 @@ def run_case(case: str, runs: int, work: Path, cluster: str | None) -> dict:
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
         raise SystemExit(f"{case}: f18-sil campaign exited {r.returncode}:\n{r.stderr[-2000:]}")
-    s = json.loads(read_text_capped(d / "campaign" / "summary.json", "summary.json", 1 << 26))
-    return {"case": case, "dir": str(d / "campaign"), "summary": s, "stdout": r.stdout}
+
+
+def collect(work: Path) -> dict:
+    """The study's record from the campaigns in ``work`` (one folder per case, as :func:`run_case` leaves them)."""
+    cases = []
+    for case in REALISTIC_PRESETS:
+        d = work / case / "campaign"
+        s = json.loads(read_text_capped(d / "summary.json", "summary.json", 1 << 26))
+        per_axis = [s["worst_runs"].get(f"max_abs_tracking_error_ft[{a}]", []) for a in "xyz"]
+        firsts = [lst[0] for lst in per_axis if lst]
+        cases.append({"case": case, "dir": str(d), "summary": s, "reasons": reasons(d),
+                      "worst": max(firsts, key=lambda w: w["value"]) if firsts else None,
+                      "campaign_file": yaml.safe_load(read_text_capped(work / case / "campaign-file.yaml",
+                                                                       "campaign-file.yaml", 1 << 20))})
+    mtime = max((work / c / "campaign" / "summary.json").stat().st_mtime for c in REALISTIC_PRESETS)
+    return {"date": datetime.date.fromtimestamp(mtime).isoformat(), "host_cpus": os.cpu_count(), "cases": cases}
 
 
 def _pct_row(m: dict, key: str) -> str:
@@ -103,7 +118,8 @@ def render(data: dict) -> str:
     L = ["## Dispersion study of the realistic presets", "",
          f"Measured by `scripts/dispersion_study.py` on {data['date']}: {total:,} runs, {cases[0]['summary']['runs']:,}"
          f" of each realistic preset (80 s, multirate, our compiled loop), {SAMPLING.replace('_', ' ')} sampling, "
-         f"seed {SEED}, `{' '.join(SETS)}`. Each run disperses:", "",
+         f"seed {SEED}, `{' '.join(SETS)}`, in {sum(c['summary']['wall_s'] for c in cases):.0f} s on "
+         f"{cases[0]['summary']['workers']} worker processes. Each run disperses:", "",
          "| key | range |", "|---|---|"]
     for d in DISPERSIONS:
         rng = "its own seed" if d.get("seed") else "[{:g}, {:g}]".format(*d["range"])
@@ -167,41 +183,32 @@ def main() -> int:
     ap.add_argument("--cluster", default=None, help="as f18-sil campaign --cluster (default: the process pool)")
     ap.add_argument("--write-doc", action="store_true", help="write docs/dispersion.json, docs/figures/dispersion/ "
                     "and the section of docs/RESULTS.md")
+    ap.add_argument("--collect", metavar="DIR", help="no runs: the study of the campaigns a --work DIR holds")
     ap.add_argument("--from-json", action="store_true", help="render from docs/dispersion.json, no runs")
     args = ap.parse_args()
     if args.from_json:
         data = json.loads(read_text_capped(DOC_JSON, "dispersion.json", 1 << 26))
+    elif args.collect:
+        data = collect(Path(args.collect))
     else:
         if not args.work:
-            ap.error("--work DIR is needed (or --from-json)")
+            ap.error("--work DIR is needed (or --collect DIR, or --from-json)")
         if not 1 <= args.runs <= 1_000_000:
             ap.error(f"--runs = {args.runs}; allowed: an integer in [1, 1000000]")
         work = Path(args.work)
         if work.exists() and (not work.is_dir() or any(work.iterdir())):
             ap.error(f"--work = {args.work!r} exists and is not an empty folder")
         work.mkdir(parents=True, exist_ok=True)
-        cases = []
         for case in REALISTIC_PRESETS:
-            t0 = datetime.datetime.now()
-            c = run_case(case, args.runs, work, args.cluster)
-            d = Path(c["dir"])
-            c["reasons"] = reasons(d)
-            per_axis = [c["summary"]["worst_runs"].get(f"max_abs_tracking_error_ft[{a}]", []) for a in "xyz"]
-            firsts = [lst[0] for lst in per_axis if lst]
-            c["worst"] = max(firsts, key=lambda w: w["value"]) if firsts else None
-            c["campaign_file"] = campaign_file(case, args.runs)
-            c["started"] = t0.isoformat(timespec="seconds")
-            del c["stdout"]
-            cases.append(c)
-            print(f"{case}: {c['summary']['accepted']} of {c['summary']['runs']} accepted, "
-                  f"{c['summary']['wall_s']:.0f} s", flush=True)
-        data = {"date": datetime.date.today().isoformat(), "host_cpus": os.cpu_count(), "cases": cases}
+            run_case(case, args.runs, work, args.cluster)
+            print(f"{case}: done", flush=True)
+        data = collect(work)
     text = render(data)
     print(text)
     if args.write_doc:
         from docsection import replace_section
 
-        if not args.from_json:
+        if not args.from_json:  # the figures and the record, from the campaigns' folders
             FIG_DIR.mkdir(parents=True, exist_ok=True)
             for c in data["cases"]:
                 for name in FIGURES:
