@@ -67,6 +67,8 @@ def campaign_figures(rows: list[dict[str, Any]], names: tuple[str, ...] | list[s
     rank = influence(rows, names)
     shown = list(rank)[:12]
     err = np.array([_worst_error(r) for r in rows])
+    shown_err = err[np.isfinite(err) & (err > 0)]
+    log_axis = shown_err.size > 1 and shown_err.max() > 100.0 * shown_err.min()  # errors over decades
     cols = 4
     nrow = max(1, -(-len(shown) // cols))
     fig, axes = plt.subplots(nrow, cols, figsize=(13, 3.0 * nrow), squeeze=False)
@@ -82,6 +84,8 @@ def campaign_figures(rows: list[dict[str, Any]], names: tuple[str, ...] | list[s
                        c="k", label="diverged")
         ax.set_xlabel(n, fontsize=8)
         ax.set_ylabel("max |E_r| [ft]", fontsize=8)
+        if log_axis:
+            ax.set_yscale("log")
         ax.set_title(f"|rho| = {rank[n]:.2f}", fontsize=8)
     axes.ravel()[0].legend(fontsize=7)
     fig.suptitle(f"{title}: each input against the largest tracking error (most influential first)")

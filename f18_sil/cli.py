@@ -122,15 +122,21 @@ def _campaign_csv(runs: list[dict[str, Any]], names: list[str]) -> str:
     w.writerow(["index", "end_state", "accepted"] + [f"factor_{n}" for n in names]
                + [f"max_abs_error_{a}_ft" for a in axes] + [f"final_abs_error_{a}_ft" for a in axes]
                + [f"max_abs_delta_{s}_deg" for s in surf] + ["max_thrust_lbf", "max_abs_beta_deg", "t_final_s",
-                                                             "why"])
+                                                             "why"]
+               + [f"max_abs_tracking_error_{a}_ft" for a in axes] + [f"chatter_{s}_deg_s" for s in surf]
+               + ["max_thrust_s"])
     for r in runs:
         m = r["metrics"]
+        nav = m.get("max_abs_tracking_error_ft")  # with sensors: the error as navigated (the realistic rule's)
+        lim = m.get("thrust_limit_s")
         w.writerow([r["index"], r["end_state"], int(r["accepted"])]
                    + [str(v) if isinstance(v := r["factors"][n], int) else f"{v:.6f}" for n in names]
                    + [f"{v:.6g}" for v in m["max_abs_error_ft"] + m["final_abs_error_ft"]
                       + m["max_abs_deflection_deg"]]
                    + [f"{m['max_thrust_lbf']:.6g}", f"{m['max_abs_beta_deg']:.6g}", f"{m['t_final_s']:.4f}",
-                      r["why"]])
+                      r["why"]]
+                   + ([f"{v:.6g}" for v in nav] if nav else ["", "", ""])
+                   + [f"{v:.6g}" for v in m["chatter_deg_per_s"]] + [f"{lim[1]:.6g}" if lim else ""])
     return buf.getvalue()
 
 

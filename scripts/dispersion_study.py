@@ -213,7 +213,8 @@ def main() -> int:
             for c in data["cases"]:
                 for name in FIGURES:
                     shutil.copyfile(Path(c["dir"]) / "figures" / name, FIG_DIR / f"{c['case']}_{name}")
-            DOC_JSON.write_text(json.dumps(data, indent=1) + "\n")
+            record = {**data, "cases": [{k: v for k, v in c.items() if k != "dir"} for c in data["cases"]]}
+            DOC_JSON.write_text(json.dumps(record, indent=1) + "\n")  # without this machine's folders
         replace_section(ROOT / "docs" / "RESULTS.md", "scripts/dispersion_study.py", text)
         print("wrote docs/dispersion.json, docs/figures/dispersion/ and the section of docs/RESULTS.md")
     return 0

@@ -79,3 +79,27 @@ def test_a_runs_draw_as_scenario_keys_is_the_same_design_model():
         sc.load("paper-fc1-turn", [f"uncertainty.coefficients=[{', '.join(NAMES)}]", "uncertainty.factors=[0.5]"])
     with pytest.raises(ScenarioError, match=r"uncertainty.factors\[1\]"):
         sc.load("paper-fc1-turn", ["uncertainty.coefficients=[C_LV, C_DV]", "uncertainty.factors=[0.5, -1]"])
+
+
+def test_campaign_csv_holds_what_the_realistic_rule_reads(tmp_path):
+    """With sensors, each row has the error as navigated, the chatter and the time on maximum thrust, the values of
+    the run's own metrics (run_one alone), so the acceptance can be checked from the table."""
+    from f18_sil.core.metrics import acceptance_of
+
+    out = tmp_path / "r"
+    r = subprocess.run([sys.executable, "-m", "f18_sil.cli", "campaign", "realistic-fc1-turn", "--runs", "2",
+                        "--workers", "1", "--set", "duration_s=2", "--out", str(out), "--no-plots", "--quiet"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    import csv
+
+    rows = list(csv.DictReader((out / "campaign.csv").read_text().splitlines()))
+    scen = sc.load("realistic-fc1-turn", ["duration_s=2"])
+    alone = run_one(scen.config, acceptance_of(scen.resolved), 1, 1, NAMES, (0.3, 1.7))
+    m = alone["metrics"]
+    row = rows[1]
+    assert [float(row[f"max_abs_tracking_error_{a}_ft"]) for a in "xyz"] == [float(f"{v:.6g}") for v in
+                                                                               m["max_abs_tracking_error_ft"]]
+    assert [float(row[f"chatter_{s}_deg_s"]) for s in "are"] == [float(f"{v:.6g}") for v in m["chatter_deg_per_s"]]
+    assert float(row["max_thrust_s"]) == m["thrust_limit_s"][1]
+    assert json.loads((out / "summary.json").read_text())["acceptance"].startswith("realistic:")
