@@ -88,14 +88,15 @@ def test_an_initial_tracking_error_is_removed_and_an_engaged_one_never_appears()
     assert np.max(np.abs(engaged.x[:, 0:3] - engaged.X1r_ft)) < 1e-6
 
 
-def test_the_continuous_mode_refuses_an_offset_naming_the_section():
+def test_the_continuous_mode_refuses_an_offset_naming_the_section(tmp_path):
     cfg = sc.load("paper-fc1-turn", ["initial.dmu_deg=2", "mode=continuous"]).config
     with pytest.raises(F18SilError, match="initial"):
         simulate(cfg, "continuous")
+    out = tmp_path / "run"
     r = subprocess.run([sys.executable, "-m", "f18_sil.cli", "simulate", "paper-fc1-turn", "--mode", "continuous",
-                        "--set", "initial.dmu_deg=2", "--no-plots", "--out", "/nonexistent-never-written"],
-                       capture_output=True, text=True)
-    assert r.returncode == 2 and "initial" in r.stderr and r.stderr.count("\n") <= 2, r.stderr
+                        "--set", "initial.dmu_deg=2", "--no-plots", "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 2 and "initial" in r.stderr and r.stderr.count("\n") == 1, r.stderr
+    assert not out.exists()  # nothing written
 
 
 @pytest.mark.parametrize("item, field", [("initial.dmu_deg=120", "initial.dmu_deg"),
