@@ -133,7 +133,10 @@ def deflection_range_deg(delta_rad: FloatArray, trim_rad: tuple = (0.0, 0.0, 0.0
     return [[float(d[:, i].min()), float(d[:, i].max())] for i in range(3)]
 
 
-#: The realistic presets' bounds (docs/REALISM.md, tests/unit/test_realistic.py): chatter [deg/s] of any surface.
+#: The realistic presets' chatter bound [deg/s] (docs/REALISM.md, tests/unit/test_realistic.py): the total variation
+#: of a deflection per second. Rejecting light turbulence with navigation sensors moves the realistic presets'
+#: surfaces by a few deg/s at most; the chattering this excludes (the accelerometer in s1 passing the gusts on, or
+#: an inner boundary layer that turns the sensor noise into a relay) runs far above it (docs/REALISM.md).
 ACCEPT_MAX_CHATTER_DEG_S = 5.0
 
 

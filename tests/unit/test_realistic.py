@@ -10,14 +10,7 @@ import pytest
 
 from f18_sil.core import scenario as sc
 from f18_sil.core.closed_loop import simulate
-from f18_sil.core.metrics import ACCEPT_MAX_ERROR_FT, metrics_of_run
-
-#: chattering, as the paper study reads it: the total variation of a deflection per second. In still air the paper
-#: cases run at 0.02-0.4 deg/s; rejecting light turbulence with navigation sensors moves the surfaces of the
-#: realistic presets by 0.7-2.5 deg/s; the accelerometer in s1 passing the gusts on, or the inner boundary layer
-#: of 0.001 rad/s turning the sensor noise into a relay (the chattering this excludes), runs at 7-650 deg/s
-#: (docs/RESULTS.md, docs/REALISM.md)
-MAX_CHATTER_DEG_S = 5.0
+from f18_sil.core.metrics import ACCEPT_MAX_CHATTER_DEG_S, ACCEPT_MAX_ERROR_FT, metrics_of_run
 
 
 @pytest.mark.parametrize("name", sc.REALISTIC_PRESETS)
@@ -48,7 +41,7 @@ def test_realistic_presets_meet_the_acceptance_bounds(name):
     true_bound = np.array(m["max_abs_tracking_error_ft"]) + np.array(m["max_abs_nav_error_ft"])
     assert np.all(np.array(m["max_abs_error_ft"]) <= true_bound + 1e-9)
     assert m["thrust_limit_s"][1] == 0.0
-    assert max(m["chatter_deg_per_s"]) < MAX_CHATTER_DEG_S
+    assert max(m["chatter_deg_per_s"]) < ACCEPT_MAX_CHATTER_DEG_S
     lims = s.config.surface_limits
     trim = (0.0, 0.0, math.degrees(s.config.truth.delta_e_trim_rad))
     d = np.degrees(res.delta_rad) + np.array(trim)
