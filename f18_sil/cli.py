@@ -16,7 +16,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
 from f18_sil import __version__
@@ -40,28 +39,30 @@ def _write_failed(command: str, out_dir: Any, exc: OSError) -> int:
 
 
 def save_npz(path: Path, arrays: dict[str, Any]) -> None:
-    """``arrays`` as a compressed ``.npz`` (what np.load reads), with deflate level 1: measured on an 80 s run,
-    as small as numpy's level 6 to 0.4% in 60% of the time."""
-    import zipfile
+    """``arrays`` as a compressed ``.npz`` (what np.load reads), deflated on every core (f18_sil.npz)."""
+    from f18_sil import npz
 
-    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
-        for name, a in arrays.items():
-            with zf.open(f"{name}.npy", "w", force_zip64=True) as f:
-                np.lib.format.write_array(f, np.asanyarray(a), allow_pickle=False)
+    npz.write(path, arrays)
 
 
 def _write_outputs(out_dir: Any, scenario: Any, result: Any, metrics: dict[str, Any], plots: bool) -> None:
+    from f18_sil import npz
+
     with out_dir as tmp:
         (tmp / "scenario.resolved.yaml").write_text(yaml.safe_dump(scenario.resolved, sort_keys=False))
-        save_npz(tmp / "timeseries.npz", result.as_arrays())
-        status = {"end_state": "ABORTED" if result.diverged else "COMPLETED",
-                  "reason": f"diverged: {result.reason}" if result.diverged else result.reason,
-                  "mode": result.mode}
-        if plots:
-            from f18_sil.plots import plot_run
+        arrays = result.as_arrays()
+        pending = npz.start(tmp / "timeseries.npz", arrays)  # deflated in threads while the figures are drawn
+        try:
+            status = {"end_state": "ABORTED" if result.diverged else "COMPLETED",
+                      "reason": f"diverged: {result.reason}" if result.diverged else result.reason,
+                      "mode": result.mode}
+            if plots:
+                from f18_sil.plots import plot_run
 
-            plot_run(result.as_arrays(), tmp, scenario.name, scenario=scenario.resolved,
-                     end=(status["end_state"], status["reason"]))
+                plot_run(arrays, tmp, scenario.name, scenario=scenario.resolved,
+                         end=(status["end_state"], status["reason"]))
+        finally:
+            pending.result()
         (tmp / "status.json").write_text(json.dumps(status, indent=2))
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2))
 

@@ -50,6 +50,26 @@ def spin_until(executor: Any, done: Any, poll_s: float = 0.05, plant: Any = None
         plant.rt_poll()  # real time: the steps that are due
 
 
+ACK_POLL_S = 0.02  # how often the plant's last wait looks whether the recorder has left
+
+
+def wait_for_readers(node: Any, budget_s: float) -> None:
+    """The plant's end: let the readers (the recorder above all) acknowledge the last messages, within one budget
+    for all (short after an abort, when a reader may be the node that died: a dead reader never acknowledges).
+    A recorded run waits no longer than its recorder stays: the recorder leaves once it has every message or was
+    stopped, and what the other readers have not acknowledged by then is only the acknowledgement (Fast DDS asks
+    for one with its periodic heartbeat, every 3 s by default; the sample itself went out at once)."""
+    deadline = time.monotonic() + budget_s
+    recorded = bool(node.get_parameter("wait_for_recorder").value)
+    pending = [node.pub_status, node.pub_state, node.pub_clock]
+    while pending and time.monotonic() < deadline:
+        pending = [p for p in pending if not p.wait_for_all_acked(
+            rclpy.duration.Duration(seconds=min(ACK_POLL_S, max(0.0, deadline - time.monotonic()))))]
+        if recorded and not any(i.node_name == "recorder" for i in
+                                node.get_subscriptions_info_by_topic(node.pub_status.topic_name)):
+            return
+
+
 def ignore_stop_signals() -> None:
     """Teardown: a further SIGINT/SIGTERM (the launcher's stop) must not interrupt closing the node half-way."""
     import signal
@@ -161,14 +181,7 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
         spin_until(executor, lambda: node.end_state is not None or bool(STOP), plant=node)
         if node.end_state is None:  # asked to stop mid-run
             node.finish_stopped()
-        # let the readers (the recorder above all) acknowledge the last messages; one budget for all, short after
-        # an abort, when a reader may be the node that died (a dead reader never acknowledges)
-        deadline = time.monotonic() + (5.0 if node.end_state == "COMPLETED" else ABORT_ACK_S)
-        for pub in (node.pub_status, node.pub_state, node.pub_clock):
-            left = deadline - time.monotonic()
-            if left <= 0:
-                break
-            pub.wait_for_all_acked(rclpy.duration.Duration(seconds=left))
+        wait_for_readers(node, 5.0 if node.end_state == "COMPLETED" else ABORT_ACK_S)
         rc = EXIT_OK if node.end_state == "COMPLETED" else EXIT_ABORTED
     except ScenarioError as exc:
         print(f"f18_{role}: parameter refused: {exc}", file=sys.stderr)

@@ -106,10 +106,16 @@ def test_a_dead_node_ends_the_run_at_once_naming_it(tmp_path, role):
     assert scan(run).kind == "COMPLETE" and read_bag(run).end_state == "ABORTED"
 
 
-def test_simulate_on_a_full_disk_exits_3_and_writes_nothing(tmp_path):
+def test_simulate_on_a_full_disk_exits_3_and_writes_nothing(tmp_path, tmp_path_factory):
     def limit() -> None:
         resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))  # smaller than timeseries.npz
 
+    # the compiled loop's cache is written first, without the limit (on a fresh install numba writes it on the
+    # first run; the case under test is the result that cannot be written)
+    warm = subprocess.run([sys.executable, "-m", "f18_sil.cli", "simulate", "paper-fc1-turn", "--set",
+                           "duration_s=0.01", "--no-plots", "--quiet", "--out",
+                           str(tmp_path_factory.mktemp("warm") / "o")], capture_output=True, text=True, timeout=600)
+    assert warm.returncode == 0, warm.stderr
     out = tmp_path / "o"
     r = subprocess.run([sys.executable, "-m", "f18_sil.cli", "simulate", "paper-fc1-turn", "--set", "duration_s=5",
                         "--no-plots", "--out", str(out)], capture_output=True, text=True, timeout=300,
