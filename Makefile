@@ -4,7 +4,9 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test venv clean study
+PACKAGES := f18_sil f18_sim f18_refgen f18_outer_ctrl f18_inner_ctrl
+
+.PHONY: run test venv clean study bytecode
 
 $(BIN)/python:
 	@command -v $(PY) >/dev/null 2>&1 || { echo "need $(PY) (Python 3.11 or 3.12)"; exit 2; }
@@ -17,14 +19,19 @@ $(STAMP): pyproject.toml | $(BIN)/python
 
 venv: $(STAMP)
 
+# Our modules' bytecode, written once: with PYTHONDONTWRITEBYTECODE set (as on the machines this was measured on) Python
+# never caches it and every process of a launch compiled our sources again (docs/PERFORMANCE.md). Up to date: ~0.1 s.
+bytecode: $(STAMP)
+	@$(BIN)/python -m compileall -q $(PACKAGES)
+
 # The main job: the paper's FC1 climbing turn through the ROS 2 graph (one process per node), recorded to bags/.
-run: $(STAMP)
+run: bytecode
 	$(BIN)/f18-sil launch paper-fc1-turn --bag-dir bags
 
-test: $(STAMP)
+test: bytecode
 	$(BIN)/python -m pytest -q
 
-study: $(STAMP)
+study: bytecode
 	$(BIN)/python scripts/reproduce_paper.py --overwrite
 
 clean:

@@ -442,6 +442,17 @@ def command_rows(work: Path) -> list[dict]:
         rows.append({"stage": f"command: {label} (one process per node, recorded)", "rc": r.returncode,
                      "wall_s": wall, "graph_run_s_as_printed": float(m.group(1)) if m else None,
                      "target": "<= 3 s outside the loop"})
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from launch_phases import trace_launch
+
+    try:
+        traced = trace_launch([], CASE, 0.1)
+        rows.append({"stage": "command: launch's phases (duration 0.1 s, figures, one process per node; traced)",
+                     "whole_s": traced["whole_s"], "phases": dict(traced["phases"]),
+                     "processes": traced["processes"], "f18_sil": traced["f18_sil"]})
+    except (RuntimeError, ValueError) as exc:
+        rows.append({"stage": "command: launch's phases (duration 0.1 s, figures, one process per node; traced)",
+                     "error": str(exc)[-300:]})
     return rows
 
 
@@ -582,6 +593,8 @@ def table(rows: list[dict]) -> str:
             if r.get("quiet_host") is False:
                 res += (f" (started at {_f(r.get('steal_probe_pct'), '.1f')}% after waiting "
                         f"{r['waited_for_quiet_host_s']} s)")
+        elif "phases" in r:
+            res = f"whole {_f(r['whole_s'])} s: " + ", ".join(f"{k} {_f(v)}" for k, v in r["phases"].items())
         else:
             res = ", ".join(f"{k} {_f(v)}" for k, v in r.items() if k != "stage")
         lines.append((st, res, r.get("target", "")))
@@ -610,7 +623,9 @@ def main() -> int:
                     help="only the campaign rows: the process pool against a local Dask cluster (--batch runs), "
                          "into --out (default docs/bench_cluster.json)")
     ap.add_argument("--commands", action="store_true",
-                    help="only the whole-command rows (simulate, launch, imports), into --out")
+                    help="only the whole-command rows (simulate, launch, imports, a launch's phases), into --out")
+    ap.add_argument("--label", default=None, help="the version's name in the JSON (default: the checkout's commit; "
+                    "give one when PYTHONPATH puts another checkout's code first, for an A/B of two versions)")
     args = ap.parse_args()
     args.out = args.out or str(ROOT / "docs" / ("bench_commands.json" if args.commands else
                                                 "bench_cluster.json" if args.cluster else "bench.json"))
@@ -654,8 +669,8 @@ def main() -> int:
                      "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024})
     out = {"machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
            "date": time.strftime("%Y-%m-%d %H:%M"), "quick": args.quick and not args.commands,
-           "commands_only": args.commands, "version": _version(), "host_steal_pct": steal_pct(j0, cpu_jiffies()),
-           "rows": rows}
+           "commands_only": args.commands, "version": args.label or _version(),
+           "host_steal_pct": steal_pct(j0, cpu_jiffies()), "rows": rows}
     out_file.write_text(out_name, json.dumps(out, indent=1))
     print(table(rows))
     print(f"wrote {args.out}")

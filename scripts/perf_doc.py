@@ -2,7 +2,7 @@
 """Render the measured sections of docs/PERFORMANCE.md from the JSON that scripts/bench.py writes:
 
     python scripts/perf_doc.py [bench.json]
-    python scripts/perf_doc.py --commands AFTER.json [BEFORE.json ...]   # whole commands, two versions side by side
+    python scripts/perf_doc.py --commands A.json B.json ...   # whole commands (and a launch's phases), a column each
     python scripts/perf_doc.py --cluster docs/bench_cluster.json          # campaigns: process pool against Dask
 
 The reasoning around the sections is written by hand."""
@@ -45,7 +45,7 @@ def commands_section(paths: list[Path]) -> str:
          "with its neighbours, not with a figure from another day.", "", head,
          "|" + "---|" * (len(runs) + 2)]
     for i, row in enumerate(runs[0]["rows"]):
-        if row["stage"].startswith("command: simulate's phases"):
+        if row["stage"].startswith(("command: simulate's phases", "command: launch's phases")):
             continue
         for key, what in COMMAND_KEYS:
             if key not in row:
@@ -61,7 +61,40 @@ def commands_section(paths: list[Path]) -> str:
     for key, what in PHASES:
         cells = " | ".join("-" if key not in p else f"{p[key]:.2f}" for p in phase_rows)
         L.append(f"| {what} | {cells} |")
-    return "\n".join(L)
+    return "\n".join(L + launch_phases_tables(runs, labels))
+
+
+def launch_phases_tables(runs: list[dict], labels: list[str]) -> list[str]:
+    """The traced launch of each column (scripts/launch_phases.py), phase by phase, and the last column's launch
+    process by process."""
+    traced = [next((x for x in r["rows"] if x["stage"].startswith("command: launch's phases")), {}) for r in runs]
+    if not any("phases" in t for t in traced):
+        return []
+    names = list(next(t for t in traced if "phases" in t)["phases"])
+    L = ["", "Where the seconds of `f18-sil launch` go (a 0.1 s run with its figures, one process per node, "
+         "recorded; timed from outside by `scripts/launch_phases.py`, each phase a span of the command's wall "
+         "time):", "", "| phase [s] | " + " | ".join(labels) + " |", "|" + "---|" * (len(runs) + 1)]
+    for name in names:
+        cells = " | ".join(f"{t['phases'][name]:.2f}" if name in t.get("phases", {}) else "-" for t in traced)
+        L.append(f"| {name} | {cells} |")
+    cells = " | ".join(f"{t['whole_s']:.2f}" if "whole_s" in t else "-" for t in traced)
+    L.append(f"| **whole command** | {cells} |")
+    last = next((i for i in range(len(traced) - 1, -1, -1) if "processes" in traced[i]), None)
+    if last is None:
+        return L
+    L += ["", f"The same launch process by process ({labels[last]}; seconds after the launcher began; imports "
+          "exclusive of the packages each imports in turn; the node processes start and load at once on two "
+          "cores, so their wall time is their CPU time shared):", "",
+          "| process | started | interpreter | imports | compiled code (numba) | rclpy.init, nodes | set up at "
+          "| exit at | CPU |", "|---|---|---|---|---|---|---|---|---|"]
+    for p in traced[last]["processes"]:
+        imp = sum(p["imports_s"].values())
+        top = ", ".join(f"{k} {v:.2f}" for k, v in list(p["imports_s"].items())[:3])
+        up = "" if p["set_up_at_s"] is None else f"{p['set_up_at_s']:.2f}"
+        L.append(f"| {p['process']} | {p['started_s']:.2f} | {p['interpreter_s']:.2f} | {imp:.2f} ({top}) | "
+                 f"{p['compiled_code_s']:.2f} | {p['ros_set_up_s']:.2f} | {up} | {p['exit_s']:.2f} | "
+                 f"{p['cpu_s']:.2f} |")
+    return L
 
 
 def cluster_section(path: Path) -> str:
@@ -115,7 +148,7 @@ def main() -> int:
     for r in b["rows"]:
         L.append(f"### {r['stage']}")
         L.append("")
-        L += [f"- {k}: {fmt(v)}" for k, v in r.items() if k != "stage"]
+        L += [f"- {k}: {fmt(v)}" for k, v in r.items() if k not in ("stage", "processes")]
         L.append("")
     from docsection import replace_section
 
