@@ -645,6 +645,17 @@ def main(argv: list[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return EXIT_OK
+    except OSError as exc:
+        import errno
+
+        if exc.errno not in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT, errno.EROFS):
+            raise
+        # a write that no command's own handling met: numba's compiled-code cache (written on the first run after
+        # an install or an edit); numba removes its own half-written file
+        where = f" ({exc.filename})" if exc.filename else ""
+        print(f"f18-sil: ABORTED: a file could not be written{where}: {exc.strerror}; a full disk, a quota or a "
+              "file-size limit", file=sys.stderr)
+        return EXIT_ABORTED
 
 
 if __name__ == "__main__":

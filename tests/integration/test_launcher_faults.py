@@ -125,6 +125,23 @@ def test_simulate_on_a_full_disk_exits_3_and_writes_nothing(tmp_path, tmp_path_f
     assert list(tmp_path.iterdir()) == []  # neither the result nor its temporary sibling
 
 
+def test_simulate_that_cannot_write_the_compiled_code_cache_exits_3_in_one_line(tmp_path, tmp_path_factory):
+    """The first run after an install or an edit writes numba's cache: an empty cache folder (NUMBA_CACHE_DIR) and a
+    20 kB file-size limit make that write fail, before any result exists."""
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
+
+    cache = tmp_path_factory.mktemp("numba-cache")
+    out = tmp_path / "o"
+    r = subprocess.run([sys.executable, "-m", "f18_sil.cli", "simulate", "paper-fc1-turn", "--set", "duration_s=1",
+                        "--no-plots", "--out", str(out)], capture_output=True, text=True, timeout=600,
+                       preexec_fn=limit, env=dict(os.environ, NUMBA_CACHE_DIR=str(cache)))
+    assert r.returncode == 3, r.stderr
+    assert "Traceback" not in r.stderr and "could not be written" in r.stderr and "File too large" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_a_signal_to_simulate_aborts_it_and_leaves_nothing(tmp_path):
     out = tmp_path / "o"
     p = subprocess.Popen([sys.executable, "-m", "f18_sil.cli", "simulate", "paper-fc1-turn", "--engine", "reference",
