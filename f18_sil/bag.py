@@ -1,6 +1,8 @@
 """Bags as rosbag2 writes them: ``bags/<run-id>/<run-id>_0.mcap`` (profile ros2, schema encoding ros2msg, message
-encoding cdr) plus ``metadata.yaml``; and reading them back into time histories and metrics. No rclpy here: a bag
-is read with the ``mcap`` and ``mcap-ros2-support`` packages alone.
+encoding cdr) plus ``metadata.yaml``; and reading them back into time histories and metrics. No rclpy needed: a
+bag is read with the ``mcap`` and ``mcap-ros2-support`` packages alone; where rclpy is installed, the long channels
+are read with the nodes' own codecs (:mod:`f18_sil.ros.wire`, the same values, several times faster), and what
+they do not recognise byte for byte goes through mcap_ros2 as any message does.
 
 A bag is untrusted input. :func:`scan` streams the file once, record by record, with every chunk CRC checked and a
 cap on record and file sizes, and classifies it:
@@ -381,14 +383,69 @@ def checked_scan(bag: str | Path, namespace: str = "/f18") -> Scan:
     return s
 
 
-def decoded_messages(s: Scan) -> Iterator[tuple[Any, Any, Any]]:
-    """(channel, message, decoded) for the intact messages of a scan, in file order; a payload that does not decode
-    is a BagError (CORRUPT)."""
+#: a channel of at least this many messages is read with the nodes' own codecs when rclpy is there (building one
+#: costs 3-90 ms, what mcap_ros2 takes for 100-1700 of its messages); and rclpy is imported for them only when it
+#: is not loaded already and those channels hold this many messages together (its import: about 0.25 s)
+WIRE_MIN_MESSAGES, WIRE_IMPORT_MIN_MESSAGES = 2000, 20000
+#: row counts of blocks a codec learns from the bag itself (beyond those, mcap_ros2 decodes): a few per topic
+WIRE_MAX_LEARNT, WIRE_MAX_LEARNT_ROWS = 8, 64
+
+
+def _wire_codecs(s: Scan, namespace: str) -> dict[int, Any]:
+    """Channel id -> the codec of the layout this version's nodes put on that topic (f18_sil.ros.wire: every
+    significant byte of a message is checked against a template learnt from rclpy's own serializer, and anything
+    else is None, which then goes through mcap_ros2 as before), for the channels of at least
+    :data:`WIRE_MIN_MESSAGES` messages of the expected type. Empty without rclpy: a bag is read without ROS, and a
+    message a codec reads gives the values mcap_ros2 gives (the same bytes)."""
+    counts: dict[int, int] = {}
+    for m in s.messages:
+        counts[m.channel_id] = counts.get(m.channel_id, 0) + 1
+    wanted = {i for i, n in counts.items() if n >= WIRE_MIN_MESSAGES}
+    if not wanted or ("rclpy" not in sys.modules and sum(counts[i] for i in wanted) < WIRE_IMPORT_MIN_MESSAGES):
+        return {}
+    try:
+        from f18_sil.ros import interfaces as itf
+        from f18_sil.ros import wire
+    except ImportError:
+        return {}
+    blocks = {"state": False, "reference": False, "outer_state": True, "thrust_rate_cmd": True}
+    stamped = {"surface_cmd": wire.SurfaceWire, "/clock": wire.ClockWire, "odom": wire.OdometryWire,
+               "nav/odom": wire.NavOdometryWire, "imu": wire.ImuWire, "omega_v_cmd": wire.OmegaWire,
+               "tracking_error": wire.TrackingErrorWire}
+    out: dict[int, Any] = {}
+    for i in wanted:
+        ch = s.channels[i]
+        schema = s.schemas.get(ch.schema_id)
+        rel = ch.topic if ch.topic == "/clock" else ch.topic.removeprefix(namespace + "/")
+        if ch.message_encoding != "cdr" or schema is None or schema.name != BAG_TOPICS.get(rel):
+            continue
+        if rel in blocks:
+            # the rows read are divided by SCALE: this version's blocks must be labelled as WIRE_COLUMNS says (SI)
+            if rel in ("state", "reference") and list(itf.LABELS[rel]) != [n for n, _ in WIRE_COLUMNS[rel]]:
+                continue
+            out[i] = wire.BlockWire(rel, labelled=blocks[rel], rows=(1,) if blocks[rel] else ())
+        elif rel in stamped:
+            out[i] = stamped[rel]()
+    return out
+
+
+def decoded_messages(s: Scan, codecs: dict[int, Any] | None = None) -> Iterator[tuple[Any, Any, Any, Any]]:
+    """(channel, message, decoded, read) for the intact messages of a scan, in file order: ``read``, what the
+    channel's codec of ``codecs`` (:func:`_wire_codecs`) read, with ``decoded`` None; or ``read`` None and
+    ``decoded`` mcap_ros2's message. A payload that does not decode is a BagError (CORRUPT)."""
     from mcap_ros2.decoder import DecoderFactory
 
     factory = DecoderFactory()
     decoders: dict[int, Any] = {}
+    codecs = codecs or {}
+    learnt: dict[int, int] = {}
     for m in s.messages:
+        codec = codecs.get(m.channel_id)
+        if codec is not None:
+            got = codec.decode(m.data)
+            if got is not None:
+                yield s.channels[m.channel_id], m, None, got
+                continue
         ch = s.channels[m.channel_id]
         if m.channel_id not in decoders:
             schema = s.schemas.get(ch.schema_id)
@@ -398,7 +455,14 @@ def decoded_messages(s: Scan) -> Iterator[tuple[Any, Any, Any]]:
                 raise BagError(f"{s.path}: FOREIGN: no decoder for {ch.topic} ({ch.message_encoding})", "FOREIGN")
         with mcap_errors(s.path):
             decoded = decoders[m.channel_id](m.data)
-        yield ch, m, decoded
+        if codec is not None and hasattr(codec, "learn") and not codec.labelled:
+            # a block of a row count not learnt yet: learnt now (a few per topic), so that the next ones decode
+            with contextlib.suppress(Exception):
+                n = array_rows(decoded).shape[0]
+                if 0 < n <= WIRE_MAX_LEARNT_ROWS and learnt.get(m.channel_id, 0) < WIRE_MAX_LEARNT:
+                    learnt[m.channel_id] = learnt.get(m.channel_id, 0) + 1
+                    codec.learn(n)
+        yield ch, m, decoded, None
 
 
 def read_bag(bag: str | Path, namespace: str = "/f18") -> BagContents:
@@ -411,26 +475,31 @@ def read_bag(bag: str | Path, namespace: str = "/f18") -> BagContents:
 
 def _contents(s: Scan, namespace: str) -> BagContents:
     path = s.path
-    states: list[list[float]] = []
-    refs: list[list[float]] = []
+    states: list[np.ndarray] = []  # blocks of rows, in file order
+    refs: list[np.ndarray] = []
     surfaces: list[tuple[int, list[float]]] = []
     status: list[dict[str, Any]] = []
     counts: dict[str, int] = {}
     topics: dict[str, str] = {}
     meta = s.metadata
     with mcap_errors(path):
-        for channel, message, decoded in decoded_messages(s):
-            schema = s.schemas.get(channel.schema_id)
-            topics[channel.topic] = schema.name if schema else "?"
-            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+        for channel, message, decoded, read in decoded_messages(s, _wire_codecs(s, namespace)):
             t = channel.topic
+            if t not in topics:
+                schema = s.schemas.get(channel.schema_id)
+                topics[t] = schema.name if schema else "?"
+            counts[t] = counts.get(t, 0) + 1
             if t == f"{namespace}/state":  # a block of plant steps (or, in older bags, one)
-                states.extend(_in_core_units("state", decoded, path).tolist())
+                states.append(read / SCALE["state"] if read is not None else _in_core_units("state", decoded, path))
             elif t == f"{namespace}/reference":
-                refs.extend(_in_core_units("reference", decoded, path).tolist())
+                refs.append(read / SCALE["reference"] if read is not None
+                            else _in_core_units("reference", decoded, path))
             elif t == f"{namespace}/surface_cmd":
-                ns = decoded.header.stamp.sec * 1_000_000_000 + decoded.header.stamp.nanosec
-                pos = [float(v) for v in decoded.position]
+                if read is not None:
+                    ns, pos = read[0], list(read[1])
+                else:
+                    ns = decoded.header.stamp.sec * 1_000_000_000 + decoded.header.stamp.nanosec
+                    pos = [float(v) for v in decoded.position]
                 if len(pos) != 3:  # a non-finite command is recorded evidence of a fault (the plant ended on it)
                     raise BagError(f"{path}: CORRUPT: a surface_cmd of {len(pos)} values (3 expected)")
                 surfaces.append((ns, pos))
@@ -445,15 +514,23 @@ def _contents(s: Scan, namespace: str) -> BagContents:
             raise BagError(f"{path}: EMPTY: no plant step was recorded ({s.kind}; run "
                            f"{end.get('end_state', 'not ended')}: {end.get('reason', s.detail)})", "EMPTY")
         raise BagError(f"{path}: no {namespace}/state messages (kind {s.kind}: {s.detail})", "FOREIGN")
-    S = np.array(sorted(states, key=lambda r: r[1]))
-    if S.ndim != 2 or S.shape[1] < 15:
-        raise BagError(f"{path}: CORRUPT: state rows of the wrong width {S.shape}")
+    widths = {b.shape[1] for b in states}
+    if len(widths) != 1 or min(widths) < 15:
+        raise BagError(f"{path}: CORRUPT: state rows of the wrong width {sorted(widths)}")
+    S = np.concatenate(states)
+    S = S[np.argsort(S[:, 1], kind="stable")]  # by plant step; rows of one step keep their file order
     if not np.all(np.isfinite(S[:, :15])):
         bad = int(np.argmax(~np.all(np.isfinite(S[:, :15]), axis=1)))
         raise BagError(f"{path}: CORRUPT: a non-finite state value in row {bad} (step {S[bad, 1]!r})")
     if np.any(np.diff(S[:, 1]) <= 0):
         raise BagError(f"{path}: CORRUPT: plant steps repeated or out of order in the state blocks")
-    R = {int(r[1]): r for r in refs}
+    ref_widths = {b.shape[1] for b in refs}
+    if len(ref_widths) > 1 or min(ref_widths, default=5) < 5:
+        raise BagError(f"{path}: CORRUPT: reference rows of the wrong width {sorted(ref_widths)}")
+    Rall = np.concatenate(refs) if refs else np.zeros((0, 5))
+    if not np.all(np.isfinite(Rall[:, 1])):
+        raise BagError(f"{path}: CORRUPT: a reference row whose step is not a finite number")
+    R = {int(k): i for i, k in enumerate(Rall[:, 1].tolist())}  # step -> its row (the last in the file)
     dt_ns, resolved, (bounds, engine, trim_and_limits, sensors) = _manifest(s)
     # each row is the sample of plant step k at t = k dt: a row whose time and step disagree is not a recording
     if np.any(S[:, 1] != np.round(S[:, 1])) or np.any(np.abs(S[:, 0] - S[:, 1] * (dt_ns * 1e-9)) > 1e-6):
@@ -469,8 +546,11 @@ def _contents(s: Scan, namespace: str) -> BagContents:
         if len(S) == 0:
             raise BagError(f"{path}: TRUNCATED before the first command: nothing usable ({s.detail})", "CORRUPT")
     ks = S[:, 1].astype(int)
-    X1r = np.array([R[k][2:5] if k in R else [np.nan] * 3 for k in ks])
-    vcg = np.array([R[k][14:17] if k in R and len(R[k]) >= 17 else [np.nan] * 3 for k in ks])
+    at = np.array([R.get(k, -1) for k in ks.tolist()], dtype=np.int64)  # each step's reference row, or -1
+    X1r, vcg = np.full((len(ks), 3), np.nan), np.full((len(ks), 3), np.nan)
+    X1r[at >= 0] = Rall[at[at >= 0], 2:5]
+    if Rall.shape[1] >= 17:
+        vcg[at >= 0] = Rall[at[at >= 0], 14:17]
     # deflections held, as the plant applies them (the schedule's delay line)
     surfaces.sort()
     d = commands_in_force(delay, np.array([t for t, _ in surfaces], dtype=np.int64),

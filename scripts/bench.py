@@ -522,6 +522,9 @@ def graph_rows(duration_s: float, n_round_trips: int, work: Path, max_steal_pct:
         exp = Schedule(1e-3, 2, 20, 0, n_end).expected_counts()
         row = {"stage": label, "end": res["end"], "sim_s": st.get("sim_s"), "wall_s": st.get("wall_s"),
                "real_time_factor": st.get("real_time_factor_achieved"),
+               # the whole command (start-up, the run, shutdown, the bag's metrics; no figures) beside the loop
+               "whole_process_s": res["launch_wall_s"],
+               "whole_real_time_factor": duration_s / res["launch_wall_s"] if res["launch_wall_s"] else None,
                "inner_latency_p50_ms": st.get("inner", {}).get("latency", {}).get("p50_ms"),
                "inner_latency_p99_ms": st.get("inner", {}).get("latency", {}).get("p99_ms"),
                "inner_period_p99_ms": st.get("inner", {}).get("period", {}).get("p99_ms"),
@@ -546,7 +549,8 @@ def graph_rows(duration_s: float, n_round_trips: int, work: Path, max_steal_pct:
             row.update({"bound": f"round trip, {bound_where}, events", "bound_round_trip_us_before": bounds[0],
                         "bound_round_trip_us_after": bounds[1], "bound_round_trip_us": bound_us,
                         "ratio_to_bound": st["wall_s"] / (trips * bound_us * 1e-6)})
-            row["target"] = ">= 25x real time" if "composed" in label else ">= 5x real time, <= 1.5x bound"
+            row["target"] = (">= 25x real time; whole >= 10x, <= 1.5x the floor" if "composed" in label
+                             else ">= 5x real time whole, <= 1.5x bound")
         if "real time" in label:
             inner = st.get("inner", {})
             outer = st.get("outer", {})
@@ -579,6 +583,8 @@ def table(rows: list[dict]) -> str:
                    f"1000 runs: {_f(r['projected_1000_runs_s'])} s")
         elif st.startswith("graph"):
             res = f"{r.get('end')}, x{_f(r.get('real_time_factor'))} real time"
+            if r.get("whole_real_time_factor"):
+                res += f" (whole command x{_f(r['whole_real_time_factor'])})"
             if "ratio_to_bound" in r:
                 res += (f", {_f(r['ratio_to_bound'])}x bound (round trip {_f(r['bound_round_trip_us_before'])}/"
                         f"{_f(r['bound_round_trip_us_after'])} us before/after)")

@@ -42,7 +42,7 @@ if os.environ.get("F18_PHASES_DIR"):
     WATCH = ("numpy", "scipy", "numba", "llvmlite", "rclpy", "yaml", "matplotlib", "f18_sil", "f18_sim",
              "f18_refgen", "f18_outer_ctrl", "f18_inner_ctrl")
     CALLS = {"f18_sil.core.preflight": ["check_reference"], "f18_sil.core.compiled": ["warm_up"],
-             "f18_sil.ros.launch": ["launch_processes"], "f18_sil.bag": ["read_bag", "bag_metrics"],
+             "f18_sil.ros.launch": ["launch_processes", "stop_all"], "f18_sil.bag": ["read_bag", "bag_metrics"],
              "f18_sil.plots": ["plot_run"], "f18_sil.ros.run": ["spin_until", "freeze_heap"],
              "rclpy": ["init"], "numba.core.dispatcher": []}
     _done, _stack, _depth = set(), [], [0]  # _depth: numba compiles under way (their imports are theirs)
@@ -271,19 +271,31 @@ def format_table(res: dict) -> str:
     return "\n".join(L)
 
 
-def main() -> int:
-    argv = sys.argv[1:]
+def launch_script_parser(doc: str, default_duration_s: float, argv: list[str]
+                         ) -> tuple[argparse.ArgumentParser, list[str], list[str]]:
+    """The command line of a script that traces a launch (this one, trace_timeline.py): SCENARIO and --duration,
+    then ``--`` and the launch's own arguments. Returns the parser, the script's arguments and the launch's."""
     extra: list[str] = []
     if "--" in argv:
         i = argv.index("--")
         argv, extra = argv[:i], argv[i + 1:]
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("scenario", nargs="?", default="paper-fc1-turn")
-    ap.add_argument("--duration", type=float, default=0.1, help="simulated seconds (default 0.1)")
+    ap.add_argument("--duration", type=float, default=default_duration_s,
+                    help=f"simulated seconds (default {default_duration_s:g}; allowed (0, 600])")
+    return ap, argv, extra
+
+
+def check_duration(ap: argparse.ArgumentParser, duration_s: float) -> None:
+    if not 0.0 < duration_s <= 600.0:
+        ap.error(f"--duration = {duration_s:g} is out of range; allowed: (0, 600] (simulated seconds)")
+
+
+def main() -> int:
+    ap, argv, extra = launch_script_parser(__doc__, 0.1, sys.argv[1:])
     ap.add_argument("--json", action="store_true", help="print the result as JSON instead of tables")
     args = ap.parse_args(argv)
-    if not 0.0 < args.duration <= 600.0:
-        ap.error(f"--duration = {args.duration:g} is out of range; allowed: (0, 600] (simulated seconds)")
+    check_duration(ap, args.duration)
     if "--composed" in extra:
         ap.error("--composed: one node process; its phases are the launcher's and that process's "
                  "(use the default layout or --group)")

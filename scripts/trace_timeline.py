@@ -15,7 +15,6 @@ e.g.   python scripts/trace_timeline.py -- --real-time 1 --set rates.command_del
 
 from __future__ import annotations
 
-import argparse
 import collections
 import json
 import os
@@ -104,20 +103,14 @@ def timelines(events: list[tuple[str, float, float]], step_starts: list[float], 
 
 
 def main() -> int:
-    argv = sys.argv[1:]
-    extra: list[str] = []
-    if "--" in argv:
-        i = argv.index("--")
-        argv, extra = argv[:i], argv[i + 1:]
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("scenario", nargs="?", default="paper-fc1-turn")
-    ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
+    from launch_phases import check_duration, launch_script_parser  # (this script's folder is on sys.path)
+
+    ap, argv, extra = launch_script_parser(__doc__, 10.0, sys.argv[1:])
     ap.add_argument("--out", default=None, help="write the timelines as JSON (a new file, or one this script wrote "
                                                 "before with --overwrite)")
     ap.add_argument("--overwrite", action="store_true", help="replace --out if this script wrote it before")
     args = ap.parse_args(argv)
-    if not 0.0 < args.duration <= 600.0:
-        ap.error(f"--duration = {args.duration:g} is out of range; allowed: (0, 600] (simulated seconds)")
+    check_duration(ap, args.duration)
     if args.out:
         from f18_sil.core.errors import F18SilError
         from f18_sil.core.safe_io import OutputFiles

@@ -8,6 +8,7 @@ import random
 import resource
 import subprocess
 import sys
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ import yaml
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
+from f18_sil import bag as bagmod
 from f18_sil.bag import BagError, read_bag, scan
 from f18_sil.core import scenario as sc
 from f18_sil.ros.launch import domain_lease, prepare_run
@@ -94,7 +96,9 @@ def test_the_reader_gate_never_raises_anything_but_bag_error(bag, tmp_path, seed
     s = scan(p)  # never raises on content
     assert s.kind in ("COMPLETE", "TRUNCATED", "CORRUPT", "FOREIGN")
     try:
-        c = read_bag(p)
+        # half the examples read every channel with the nodes' codecs (a 1 s bag is below their threshold)
+        with mock.patch.object(bagmod, "WIRE_MIN_MESSAGES", 1 if seed % 2 else bagmod.WIRE_MIN_MESSAGES):
+            c = read_bag(p)
     except BagError as exc:
         assert exc.kind in ("CORRUPT", "FOREIGN")
         return
@@ -162,6 +166,57 @@ def _rewrite(s, path, compression: str = "none", run_changes: dict | None = None
         w.add_metadata(LOOP_STATS_RECORD, sealed(s.metadata[LOOP_STATS_RECORD]))
         w.finish()
         f.write(tail)
+
+
+def _read_both_ways(path):
+    """read_bag with every channel through the nodes' codecs, and with none (mcap_ros2 alone); and how many
+    messages the codecs read."""
+    read = [0]
+    real = bagmod.decoded_messages
+
+    def counting(s, codecs=None):
+        for item in real(s, codecs):
+            read[0] += item[3] is not None
+            yield item
+    with mock.patch.object(bagmod, "WIRE_MIN_MESSAGES", 1), mock.patch.object(bagmod, "decoded_messages", counting):
+        fast = read_bag(path)
+    with mock.patch.object(bagmod, "_wire_codecs", lambda s, ns: {}):
+        plain = read_bag(path)
+    return fast, plain, read[0]
+
+
+def test_the_nodes_codecs_read_what_mcap_ros2_reads(bag, tmp_path):
+    """The long channels of a bag are read with the nodes' codecs (f18_sil.ros.wire) when rclpy is there: the same
+    contents as mcap_ros2's, on the bag as recorded and on one whose state blocks were altered (valid CRCs): one in
+    a padding byte of a surface command (the codec still reads it), a label of a state block (the codec refuses
+    it, mcap_ros2 decodes it)."""
+    from f18_sil.ros.wire import BlockWire, SurfaceWire
+
+    fast, plain, n_read = _read_both_ways(bag["path"])
+    s = scan(bag["path"])
+    assert n_read >= 0.95 * len(s.messages)  # all but the few String and Path messages
+    for k in plain.series:
+        np.testing.assert_array_equal(fast.series[k], plain.series[k], err_msg=k)
+    assert (fast.counts, fast.topics, fast.end_state) == (plain.counts, plain.topics, plain.end_state)
+
+    of = {t: [m for m in s.messages if s.channels[m.channel_id].topic == f"/f18/{t}"] for t in ("state", "surface_cmd")}
+    block, surface = BlockWire("state"), SurfaceWire()
+    assert block.decode(of["state"][20].data) is None  # not learnt yet: blocks of 2 rows are learnt from the bag
+    block.learn(2)
+    slots = [(4, 12)] + [(o, o + 8) for o in surface.offsets]
+    pad = next(i for i in range(4, surface.end) if not any(a <= i < b for a, b in surface.fixed + slots))
+    cmd, state = of["surface_cmd"][10], of["state"][20]
+    cmd.data = cmd.data[:pad] + b"\x5a" + cmd.data[pad + 1:]
+    label = state.data.index(b"x_m")
+    state.data = state.data[:label] + b"X" + state.data[label + 1:]
+    assert surface.decode(cmd.data) is not None and block.decode(state.data) is None
+    p = tmp_path / "altered.mcap"
+    _rewrite(s, p)
+    fast, plain, _ = _read_both_ways(p)
+    for k in plain.series:
+        np.testing.assert_array_equal(fast.series[k], plain.series[k], err_msg=k)
+    # the relabelled block reads as a bag of the days before SI (its rows unscaled): the two ways agree on it too
+    assert not np.array_equal(plain.series["x"], bag["contents"].series["x"])
 
 
 def test_a_flipped_bit_anywhere_never_reads_complete(bag, tmp_path):
