@@ -199,7 +199,9 @@ def phases(records: list[dict]) -> dict:
             if c[0] >= processes_end]
     figures = launcher["calls"].get("plot_run", [])
     after_bag = max((b for _, b in read), default=processes_end)
-    figures_s = sum(b - a for a, b in figures) + (launcher["imports"].get("matplotlib", 0.0) if figures else 0.0)
+    # the figures' span: from the bag's metrics to the last figure written (matplotlib's import included when it
+    # is on this path, not when the launcher imported it during the run)
+    figures_s = max(b for _, b in figures) - after_bag if figures else 0.0
     whole = [
         ("launcher start-up (interpreter, imports, preflight, warm-up)", spawned - t0),
         ("node start-up (to the last node set up)", max(ready) - spawned),

@@ -403,12 +403,14 @@ class RunProgress:
     """The launcher's progress bar of a run in simulated seconds, from the step the plant writes to the run's work
     folder (``F18_PROGRESS_FILE``; a file of ours, read capped)."""
 
-    def __init__(self, setup: RunSetup, quiet: bool) -> None:
+    def __init__(self, setup: RunSetup, quiet: bool, on_start: Any = None) -> None:
+        """``on_start``: called once, when the first step is reported (the nodes are up)."""
         from f18_sil.progress import Progress
 
         self.path = setup.work_dir / "progress"
         self.dt_s = 1e-9 * int(setup.manifest["dt_ns"])
         self.bar = Progress(setup.scenario.config.duration_s, setup.run_id, "sim s", quiet=quiet)
+        self.on_start = on_start
 
     def poll(self) -> None:
         from f18_sim.core.files import read_text_capped
@@ -417,6 +419,9 @@ class RunProgress:
             k, _n = (int(v) for v in read_text_capped(self.path, "progress", 64).split())
         except (F18SilErrorBase, ValueError):
             return
+        if self.on_start is not None:
+            self.on_start, start = None, self.on_start
+            start()
         self.bar.update(k * self.dt_s)
 
     def close(self) -> None:
@@ -696,7 +701,9 @@ def cmd_launch(args: Any) -> int:
                           "f18_sil/data/foxglove_layout.json); it ends with the run"
                           + ("; the run starts once a client has subscribed" if args.foxglove_wait else ""), flush=True)
                 t0 = time.perf_counter()
-                bar = RunProgress(setup, getattr(args, "quiet", False))
+                # in lockstep only: a run in real time must not share its cores with an import
+                bar = RunProgress(setup, getattr(args, "quiet", False),
+                                  on_start=None if args.no_plots or args.real_time else _import_plots_meanwhile)
                 try:
                     if args.composed:
                         ending = _run_composed_process(setup, domain, args, rt_priority, intr, bar)
@@ -710,6 +717,20 @@ def cmd_launch(args: Any) -> int:
             print(f"f18-sil launch: {exc}", file=sys.stderr)
             return 2
         return _report(setup, ending, wall, args, scen)
+
+
+def _import_plots_meanwhile() -> None:
+    """matplotlib's import (about 0.4 s of CPU) in a thread while a lockstep run goes on, once its nodes are up
+    (before, the node processes' start-up has every core); the figures' own import then finds it done or waits for
+    it. A failure here is left to that import to report."""
+    import importlib
+    import threading
+
+    def load() -> None:
+        with contextlib.suppress(Exception):
+            importlib.import_module("f18_sil.plots")
+
+    threading.Thread(target=load, name="import-plots", daemon=True).start()
 
 
 def _report(setup: RunSetup, ending: Ending, wall: float, args: Any, scen: sc.Scenario) -> int:

@@ -44,8 +44,8 @@ def test_phases_cover_the_command_from_start_to_exit():
                                                 0.5, 0.5,  # to the first step, the loop
                                                 1.0,  # to the end of launch_processes
                                                 0.4,  # the bag read and its metrics
-                                                2.0,  # matplotlib's import and plot_run
-                                                0.6])  # the rest: 9.0 - 6.4 - 2.0
+                                                2.1,  # from the metrics to the last figure (plot_run's end)
+                                                0.5])  # the rest: 9.0 - 8.5
     rows = {p["process"]: p for p in out["processes"]}
     assert rows["recorder"]["set_up_at_s"] == pytest.approx(2.0)  # no spin_until: its first publish
     assert rows["plant"]["started_s"] == pytest.approx(1.2) and rows["launcher"]["set_up_at_s"] is None

@@ -56,3 +56,24 @@ def test_simulate_continuous_reports_its_steps_unless_quiet(tmp_path, capsys):
     assert tenths == [str(p) for p in range(10, 101, 10)]
     assert main(base + ["--out", str(tmp_path / "b"), "--quiet"]) == 0
     assert "simulate:" not in capsys.readouterr().err
+
+
+def test_the_launchers_progress_calls_on_start_once_when_the_first_step_is_reported(tmp_path):
+    """f18_sil.ros.launch.RunProgress: ``on_start`` (the figures' import during a lockstep run) runs at the first
+    step the plant reports, not before, and once."""
+    from types import SimpleNamespace
+
+    from f18_sil.ros.launch import RunProgress
+
+    setup = SimpleNamespace(work_dir=tmp_path, manifest={"dt_ns": 1_000_000}, run_id="r",
+                            scenario=SimpleNamespace(config=SimpleNamespace(duration_s=1.0)))
+    calls = []
+    bar = RunProgress(setup, quiet=True, on_start=lambda: calls.append(1))
+    bar.poll()
+    assert calls == []  # no progress file yet: the nodes are still starting
+    (tmp_path / "progress").write_text("0 1000\n")
+    bar.poll()
+    (tmp_path / "progress").write_text("500 1000\n")
+    bar.poll()
+    bar.close()
+    assert calls == [1]
