@@ -408,10 +408,6 @@ def _wire_codecs(s: Scan, namespace: str) -> dict[int, Any]:
         from f18_sil.ros import wire
     except ImportError:
         return {}
-    blocks = {"state": False, "reference": False, "outer_state": True, "thrust_rate_cmd": True}
-    stamped = {"surface_cmd": wire.SurfaceWire, "/clock": wire.ClockWire, "odom": wire.OdometryWire,
-               "nav/odom": wire.NavOdometryWire, "imu": wire.ImuWire, "omega_v_cmd": wire.OmegaWire,
-               "tracking_error": wire.TrackingErrorWire}
     out: dict[int, Any] = {}
     for i in wanted:
         ch = s.channels[i]
@@ -419,13 +415,13 @@ def _wire_codecs(s: Scan, namespace: str) -> dict[int, Any]:
         rel = ch.topic if ch.topic == "/clock" else ch.topic.removeprefix(namespace + "/")
         if ch.message_encoding != "cdr" or schema is None or schema.name != BAG_TOPICS.get(rel):
             continue
-        if rel in blocks:
-            # the rows read are divided by SCALE: this version's blocks must be labelled as WIRE_COLUMNS says (SI)
-            if rel in ("state", "reference") and list(itf.LABELS[rel]) != [n for n, _ in WIRE_COLUMNS[rel]]:
-                continue
-            out[i] = wire.BlockWire(rel, labelled=blocks[rel], rows=(1,) if blocks[rel] else ())
-        elif rel in stamped:
-            out[i] = stamped[rel]()
+        # the state and reference rows read are divided by SCALE: this version's blocks must be labelled as
+        # WIRE_COLUMNS says (SI)
+        if rel in ("state", "reference") and list(itf.LABELS[rel]) != [n for n, _ in WIRE_COLUMNS[rel]]:
+            continue
+        codec = wire.topic_codec(rel)
+        if codec is not None:
+            out[i] = codec
     return out
 
 

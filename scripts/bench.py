@@ -445,14 +445,13 @@ def command_rows(work: Path) -> list[dict]:
     sys.path.insert(0, str(ROOT / "scripts"))
     from launch_phases import trace_launch
 
+    stage = "command: launch's phases (duration 0.1 s, figures, one process per node; traced)"
     try:
         traced = trace_launch([], CASE, 0.1)
-        rows.append({"stage": "command: launch's phases (duration 0.1 s, figures, one process per node; traced)",
-                     "whole_s": traced["whole_s"], "phases": dict(traced["phases"]),
+        rows.append({"stage": stage, "whole_s": traced["whole_s"], "phases": dict(traced["phases"]),
                      "processes": traced["processes"], "f18_sil": traced["f18_sil"]})
     except (RuntimeError, ValueError) as exc:
-        rows.append({"stage": "command: launch's phases (duration 0.1 s, figures, one process per node; traced)",
-                     "error": str(exc)[-300:]})
+        rows.append({"stage": stage, "error": str(exc)[-300:]})
     return rows
 
 

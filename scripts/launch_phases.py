@@ -131,7 +131,7 @@ if os.environ.get("F18_PHASES_DIR"):
                     _stack[-1] += took
                 _patch()
         r = _import(name, globals, locals, fromlist, level)
-        if len(_done) < len(CALLS) + 2:
+        if len(_done) < len(CALLS) + 2:  # the modules of CALLS, rclpy.node and rclpy.publisher
             _patch()
         return r
     builtins.__import__ = __import__

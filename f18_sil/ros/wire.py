@@ -281,3 +281,20 @@ class BlockWire:
             if rows.shape[1] == self.m and (rows.shape[0] == 1 if self.labelled else rows.shape[0] > 0):
                 self.learn(rows.shape[0])
         return rows
+
+
+#: the codec of each topic the nodes write in a fixed layout (relative to the namespace; /clock is global)
+_STAMPED = {"surface_cmd": SurfaceWire, "omega_v_cmd": OmegaWire, "/clock": ClockWire, "odom": OdometryWire,
+            "nav/odom": NavOdometryWire, "imu": ImuWire, "tracking_error": TrackingErrorWire}
+_BLOCKS = {"state": False, "reference": False, "outer_state": True, "thrust_rate_cmd": True}  # topic: labelled
+
+
+def topic_codec(topic: str) -> StampedWire | BlockWire | None:
+    """A new codec of the layout this version's nodes put on ``topic`` (relative to the namespace, /clock global),
+    or None for a topic without one (run_status, ready, reference_path). Blocks learn their row counts on use; a
+    labelled array (one row) knows its layout at once."""
+    if topic in _STAMPED:
+        return _STAMPED[topic]()
+    if topic in _BLOCKS:
+        return BlockWire(topic, labelled=_BLOCKS[topic], rows=(1,) if _BLOCKS[topic] else ())
+    return None
