@@ -7,9 +7,10 @@ The launch is the ordinary one; the timing is added from outside, as scripts/tra
 ``sitecustomize`` module on every process's PYTHONPATH (so that any version of the code can be timed the same way):
 it notes when the process began (``/proc/self/stat``), times each import of a module of the big packages (exclusive of
 the packages it imports in turn), every call of numba's ``Dispatcher.compile`` (the compiled code's load from its
-cache, or its compilation), ``rclpy.init``, the first and last ``Publisher.publish`` of each topic, the node's
-``spin_until`` and, in the launcher, its preflight, warm-up, node processes, bag reading, metrics and figures. All
-times are CLOCK_BOOTTIME seconds, the clock ``/proc`` gives the start in; each process writes its record at exit.
+cache, or its compilation) and the ahead-of-time module's load, ``rclpy.init``, the first and last
+``Publisher.publish`` of each topic, the node's ``spin_until`` and, in the launcher, its preflight, warm-up, node
+processes, bag reading, metrics and figures. All times are CLOCK_BOOTTIME seconds, the clock ``/proc`` gives the
+start in; each process writes its record at exit.
 
 Usage: python scripts/launch_phases.py [SCENARIO] [--duration S] [--json] [-- LAUNCH ARGS ...]
 e.g.   python scripts/launch_phases.py -- --no-plots
@@ -42,6 +43,7 @@ if os.environ.get("F18_PHASES_DIR"):
     WATCH = ("numpy", "scipy", "numba", "llvmlite", "rclpy", "yaml", "matplotlib", "f18_sil", "f18_sim",
              "f18_refgen", "f18_outer_ctrl", "f18_inner_ctrl")
     CALLS = {"f18_sil.core.preflight": ["check_reference"], "f18_sil.core.compiled": ["warm_up"],
+             "f18_sil.core.closed_loop": ["warm_up"], "f18_sil.core.native": ["_load"],
              "f18_sil.ros.launch": ["launch_processes", "stop_all"], "f18_sil.bag": ["read_bag", "bag_metrics"],
              "f18_sil.plots": ["plot_run"], "f18_sil.ros.run": ["spin_until", "freeze_heap"],
              "rclpy": ["init"], "numba.core.dispatcher": []}
@@ -220,7 +222,7 @@ def phases(records: list[dict]) -> dict:
             "started_s": r["started"] - t0,
             "interpreter_s": r["site"] - r["started"],
             "imports_s": {k: v for k, v in sorted(imports.items(), key=lambda kv: -kv[1]) if v >= 0.005},
-            "compiled_code_s": _total(r, "numba compile"),
+            "compiled_code_s": _total(r, "numba compile") + _total(r, "_load"),
             "ros_set_up_s": _total(r, "init") + _total(r, "node"),
             "set_up_at_s": _set_up(r) - t0 if r is not launcher else None,
             "exit_s": r["exit"] - t0,

@@ -25,8 +25,8 @@ def fmt(v):  # type: ignore[no-untyped-def]
 COMMAND_KEYS = (("wall_s", "whole process [s]"), ("loop_s_as_printed", "of which the loop [s]"),
                 ("graph_run_s_as_printed", "of which the graph run [s]"))
 PHASES = (("imports_s", "imports (the CLI, the core, numpy)"),
-          ("scenario_and_preflight_s", "scenario, preflight (loads numba and the compiled reference)"),
-          ("loop_s", "the loop (compiled code loaded from the cache)"), ("metrics_s", "metrics"),
+          ("scenario_and_preflight_s", "scenario, preflight (loads the compiled reference)"),
+          ("loop_s", "the loop (its compiled code loaded)"), ("metrics_s", "metrics"),
           ("timeseries_npz_s", "timeseries.npz"), ("matplotlib_import_s", "matplotlib's import"),
           ("figures_s", "the two figures"))
 
@@ -85,7 +85,7 @@ def launch_phases_tables(runs: list[dict], labels: list[str]) -> list[str]:
     L += ["", f"The same launch process by process ({labels[last]}; seconds after the launcher began; imports "
           "exclusive of the packages each imports in turn; the node processes start and load at once on two "
           "cores, so their wall time is their CPU time shared):", "",
-          "| process | started | interpreter | imports | compiled code (numba) | rclpy.init, nodes | set up at "
+          "| process | started | interpreter | imports | compiled code loaded | rclpy.init, nodes | set up at "
           "| exit at | CPU |", "|---|---|---|---|---|---|---|---|---|"]
     for p in traced[last]["processes"]:
         imp = sum(p["imports_s"].values())

@@ -19,6 +19,7 @@ the envelope of the linear aerodynamics), with the step and the quantity named.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -220,14 +221,15 @@ ENGINES = ("fast", "reference")
 
 
 def jit_of(engine: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
-    """How the step functions run: compiled (``fast``) or as written (``reference``)."""
+    """How the step functions run: compiled (``fast``: ahead of time when built, else by numba now,
+    :mod:`f18_sil.core.native`) or as written (``reference``)."""
     if engine not in ENGINES:
         raise ParameterError(out_of_range("engine", engine, f"one of {ENGINES}"))
     if engine == "reference":
         return lambda f: f
-    from f18_sil.core.compiled import jit
+    from f18_sil.core.native import fast
 
-    return jit
+    return fast
 
 
 def schedule_of(cfg: ClosedLoopConfig) -> Schedule:
@@ -312,8 +314,23 @@ def role_stepper(cfg: ClosedLoopConfig, role: str, engine: str = "fast", warm: b
     return STEPPERS[role](cfg, engine)
 
 
+def warm_up(cfg: ClosedLoopConfig) -> float:
+    """Compile (first run after an edit) or load every entry point the graph's nodes use, by one short run of each
+    node's stepper in this process, so that the nodes started next only load the cache (nothing to compile when
+    the ahead-of-time module is built for these sources and types). Returns the seconds."""
+    t0 = time.perf_counter()
+    for role in STEPPERS:
+        role_stepper(cfg, role, "fast", warm=True)
+    return time.perf_counter() - t0
+
+
 def compiled_loop() -> Callable[..., Any]:
-    """The compiled :func:`~f18_sil.core.loop.run_loop`, compiled or loaded from the cache now (a short run)."""
+    """The compiled :func:`~f18_sil.core.loop.run_loop`: the ahead-of-time module's, or numba's, compiled or loaded
+    from the cache now (a short run)."""
+    from f18_sil.core import native
+
+    if native.entry(run_loop) is not None:
+        return native.entry(run_loop)
     from f18_sil.core.compiled import jit
 
     run = jit(run_loop)

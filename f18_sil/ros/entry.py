@@ -1,6 +1,6 @@
 """The node scripts' entry points (``f18-plant`` ... ``f18-recorder``): SIGINT and SIGTERM become a stop request
 (f18_sil.ros.stop) before anything heavy is imported, so that a node stopped while it starts up (importing rclpy,
-numpy and numba, loading its compiled code: seconds on a loaded host) still ends through its own teardown instead
+numpy, loading its compiled code: seconds on a loaded host) still ends through its own teardown instead
 of dying of the signal; then the node's main in f18_sil.ros.run."""
 
 from __future__ import annotations

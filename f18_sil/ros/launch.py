@@ -671,7 +671,7 @@ def cmd_launch(args: Any) -> int:
             print(f"f18-sil launch: {why}: the nodes run time-shared (expect more missed deadlines)", file=sys.stderr)
             rt_priority = 0
     if args.engine == "fast":
-        from f18_sil.core.compiled import warm_up
+        from f18_sil.core.closed_loop import warm_up
 
         try:
             took = warm_up(scen.config)  # the nodes then load the compiled code instead of all compiling at once

@@ -1,5 +1,6 @@
 """Each law is written once: an edit of one law, in a copy of the tree, changes the readable engine, the compiled
-engine and the in-process ROS 2 graph, and by the same amount.
+engine and the in-process ROS 2 graph, and by the same amount; the ahead-of-time module built for the unedited
+sources is not used for the edited ones.
 
 The edit doubles the super-twisting gain's use inside the inner law (p1 in Eq. 38). The edited tree runs in a
 subprocess (its own numba cache), 3 s of the FC1 turn with the maneuver from 0.5 s. Its readable run must move away
@@ -50,6 +51,8 @@ with domain_lease() as domain:
     state, reason, _ = run_composed(setup.manifest, setup.params_file, domain_id=domain)
 assert state == "COMPLETED", reason
 out["graph"] = read_bag(setup.bag_dir).series["x"].tolist()
+from f18_sil.core import native
+out["native"] = native.status()
 print(json.dumps(out))
 """
 
@@ -67,7 +70,10 @@ def test_one_edit_of_a_law_changes_every_engine_and_the_graph_alike(tmp_path):
     r = subprocess.run([sys.executable, "-c", CHILD, str(tree), json.dumps(OVERRIDES), str(tmp_path / "bags")],
                        capture_output=True, text=True, env=env, timeout=900, cwd=tmp_path)  # not the checkout's cwd
     assert r.returncode == 0, r.stderr[-3000:]
-    edited = {k: np.array(v) for k, v in json.loads(r.stdout.splitlines()[-1]).items()}
+    edited = json.loads(r.stdout.splitlines()[-1])
+    # the ahead-of-time module built for the checkout is stale for the edited sources: numba's engine ran
+    assert "not built for these sources" in edited.pop("native")
+    edited = {k: np.array(v) for k, v in edited.items()}
     unedited = simulate(sc.load("paper-fc1-turn", OVERRIDES).config, "multirate", "reference").x
     moved_ft = float(np.max(np.abs(edited["reference"][:, :3] - unedited[:, :3])))
     assert moved_ft > 1e-4, f"the edit moved the aircraft by only {moved_ft:.3g} ft"  # the law did change

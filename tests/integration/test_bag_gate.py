@@ -132,7 +132,7 @@ def test_a_write_that_fails_mid_run_stops_the_run_and_leaves_a_truncated_bag(tmp
         resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
 
     from f18_sil.core import scenario as sc
-    from f18_sil.core.compiled import warm_up
+    from f18_sil.core.closed_loop import warm_up
 
     warm_up(sc.load("paper-fc1-turn").config)  # the compiled-code cache is written here, not under the limit
 

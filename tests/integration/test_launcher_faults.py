@@ -127,7 +127,8 @@ def test_simulate_on_a_full_disk_exits_3_and_writes_nothing(tmp_path, tmp_path_f
 
 def test_simulate_that_cannot_write_the_compiled_code_cache_exits_3_in_one_line(tmp_path, tmp_path_factory):
     """The first run after an install or an edit writes numba's cache: an empty cache folder (NUMBA_CACHE_DIR) and a
-    20 kB file-size limit make that write fail, before any result exists."""
+    20 kB file-size limit make that write fail, before any result exists (numba's just-in-time engine: the
+    ahead-of-time module, which writes nothing at run time, is turned off)."""
     def limit() -> None:
         resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
 
@@ -135,7 +136,7 @@ def test_simulate_that_cannot_write_the_compiled_code_cache_exits_3_in_one_line(
     out = tmp_path / "o"
     r = subprocess.run([sys.executable, "-m", "f18_sil.cli", "simulate", "paper-fc1-turn", "--set", "duration_s=1",
                         "--no-plots", "--out", str(out)], capture_output=True, text=True, timeout=600,
-                       preexec_fn=limit, env=dict(os.environ, NUMBA_CACHE_DIR=str(cache)))
+                       preexec_fn=limit, env=dict(os.environ, NUMBA_CACHE_DIR=str(cache), F18_SIL_NATIVE="0"))
     assert r.returncode == 3, r.stderr
     assert "Traceback" not in r.stderr and "could not be written" in r.stderr and "File too large" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr

@@ -20,7 +20,7 @@ def test_core_imports_without_ros():
 ALLOWED = {"f18_sim": set(), "f18_refgen": {"f18_sim"}, "f18_inner_ctrl": {"f18_sim"},
            "f18_outer_ctrl": {"f18_sim", "f18_refgen"},
            "f18_sil": {"f18_sim", "f18_refgen", "f18_inner_ctrl", "f18_outer_ctrl"}}
-NUMBA_MODULES = {"f18_sil/core/compiled.py"}  # the compiled engine's driver: the only module that imports numba
+NUMBA_MODULES = {"f18_sil/core/compiled.py", "f18_sil/core/aot.py"}  # the just-in-time engine, the AOT build
 
 
 def _imports(path: Path) -> set[str]:
