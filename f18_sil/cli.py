@@ -45,24 +45,51 @@ def save_npz(path: Path, arrays: dict[str, Any]) -> None:
     npz.write(path, arrays)
 
 
-def _write_outputs(out_dir: Any, scenario: Any, result: Any, metrics: dict[str, Any], plots: bool) -> None:
+#: the series the figures draw (f18_sil.plots), all that is sent to the process that draws them
+FIGURE_SERIES = ("t_s", "x", "X1r_ft", "V_chi_gamma_r", "delta_rad")
+
+
+def _draw_figures(receive: Any) -> list[str] | None:
+    """In the figures' process: matplotlib imported now, while the parent still runs; then the job drawn."""
+    from f18_sil.plots import plot_run
+
+    job = receive()
+    return None if job is None else [str(p) for p in plot_run(**job)]
+
+
+def _figures_process() -> Any:
+    """A forked process that imports matplotlib while this one runs the simulation, and draws the figures once
+    sent the series (f18_sil.forked); None where this process cannot fork (the figures are then drawn here)."""
+    from f18_sil import forked
+
+    return forked.Forked(_draw_figures) if forked.can_fork() else None
+
+
+def _write_outputs(out_dir: Any, scenario: Any, result: Any, metrics: dict[str, Any], plots: bool,
+                   figures: Any = None) -> None:
+    """The run's files; ``figures``: the :func:`_figures_process` that draws its figures (None: drawn here)."""
     from f18_sil import npz
 
     with out_dir as tmp:
         (tmp / "scenario.resolved.yaml").write_text(yaml.safe_dump(scenario.resolved, sort_keys=False))
         arrays = result.as_arrays()
+        status = {"end_state": "ABORTED" if result.diverged else "COMPLETED",
+                  "reason": f"diverged: {result.reason}" if result.diverged else result.reason,
+                  "mode": result.mode}
+        job = dict(out_dir=tmp, title=scenario.name, scenario=scenario.resolved,
+                   end=(status["end_state"], status["reason"]))
         pending = npz.start(tmp / "timeseries.npz", arrays)  # deflated in threads while the figures are drawn
         try:
-            status = {"end_state": "ABORTED" if result.diverged else "COMPLETED",
-                      "reason": f"diverged: {result.reason}" if result.diverged else result.reason,
-                      "mode": result.mode}
-            if plots:
+            if plots and figures is not None:
+                figures.send(dict(job, series={k: arrays[k] for k in FIGURE_SERIES}))
+            elif plots:
                 from f18_sil.plots import plot_run
 
-                plot_run(arrays, tmp, scenario.name, scenario=scenario.resolved,
-                         end=(status["end_state"], status["reason"]))
+                plot_run(arrays, **job)
         finally:
             pending.result()
+        if plots and figures is not None:
+            figures.result()
         (tmp / "status.json").write_text(json.dumps(status, indent=2))
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2))
 
@@ -74,11 +101,19 @@ def _bar(total: float, label: str, unit: str, args: argparse.Namespace) -> Any:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    figures = None if args.no_plots else _figures_process()  # first: it imports matplotlib while this one runs
+    try:
+        return _simulate(args, figures)
+    finally:
+        if figures is not None:
+            figures.abort()
+
+
+def _simulate(args: argparse.Namespace, figures: Any) -> int:
     from f18_sil.core import scenario as sc
     from f18_sil.core.closed_loop import check_continuous, simulate
     from f18_sil.core.errors import F18SilError, ScenarioError
     from f18_sil.core.metrics import PAPER_RESULTS, engine_verdict, metrics_of_run, metrics_table
-
     from f18_sil.core.preflight import check_reference
 
     try:
@@ -100,7 +135,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     metrics = metrics_of_run(result)
     try:
-        _write_outputs(out_dir, scen, result, metrics, plots=not args.no_plots)
+        _write_outputs(out_dir, scen, result, metrics, plots=not args.no_plots, figures=figures)
     except OSError as exc:
         return _write_failed("simulate", out_dir, exc)
     paper = PAPER_RESULTS.get(scen.name)

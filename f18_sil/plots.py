@@ -91,28 +91,32 @@ def _top(title: str) -> float:
     return 1.0 - (0.025 + 0.02 * len(title.splitlines()))
 
 
-def plot_run(series: dict[str, Any], out_dir: str | Path, title: str,
-             scenario: dict[str, Any] | None = None, end: tuple[str, str] | None = None) -> list[Path]:
-    """Write ``<title>_states.png`` (paper Figs. 1/3/5/7) and ``<title>_controls.png`` (Figs. 2/4/6/8).
-    ``scenario``: the resolved scenario (its setting goes in the title); ``end``: (end state, reason), marked on
-    every panel when it is not COMPLETED. Each line is its series' min-max :func:`envelope`."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    t = np.asarray(series["t_s"])
-    t_end = float(t[-1]) if len(t) else 0.0
-    x = np.asarray(series["x"])
-    X1r = np.asarray(series["X1r_ft"])
-    vcg = series.get("V_chi_gamma_r")
-    vcg = None if vcg is None else np.asarray(vcg)
-    d = np.degrees(np.asarray(series["delta_rad"]))
-    deg = np.degrees
-    err = x[:, 0:3] - X1r
-    step = max(1, len(t) // PATH_POINTS)
-    step_att = max(1, len(t) // ATTITUDE_POINTS)
-    t_att = t[::step_att]
-    th_ph = np.array([euler_angles(*r) for r in x[::step_att, 4:9].tolist()]).reshape(-1, 2)
-    setting = setting_text(scenario)
+class _Run:
+    """What both pages draw, computed once from a run's series."""
 
+    def __init__(self, series: dict[str, Any], out_dir: str | Path, title: str, scenario: dict[str, Any] | None,
+                 end: tuple[str, str] | None) -> None:
+        self.out = Path(out_dir)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.title, self.end = title, end
+        self.t = t = np.asarray(series["t_s"])
+        self.t_end = float(t[-1]) if len(t) else 0.0
+        self.x = x = np.asarray(series["x"])
+        self.X1r = np.asarray(series["X1r_ft"])
+        vcg = series.get("V_chi_gamma_r")
+        self.vcg = None if vcg is None else np.asarray(vcg)
+        self.d = np.degrees(np.asarray(series["delta_rad"]))
+        self.err = x[:, 0:3] - self.X1r
+        self.step = max(1, len(t) // PATH_POINTS)
+        step_att = max(1, len(t) // ATTITUDE_POINTS)
+        self.t_att = t[::step_att]
+        self.th_ph = np.array([euler_angles(*r) for r in x[::step_att, 4:9].tolist()]).reshape(-1, 2)
+        self.setting = setting_text(scenario)
+
+
+def _states_page(r: _Run) -> Path:
+    """Paper Figs. 1/3/5/7: position, speed, rates, angles, tracking error."""
+    t, x, X1r, vcg, err, deg = r.t, r.x, r.X1r, r.vcg, r.err, np.degrees
     fig, ax = plt.subplots(3, 2, figsize=(11, 9.5), sharex=True)
     for i, (n, sign) in enumerate((("x", 1), ("y", 1), ("h = -z", -1))):
         line = _plot(ax[0, 0], t, sign * x[:, i], label=n)
@@ -142,13 +146,18 @@ def plot_run(series: dict[str, Any], out_dir: str | Path, title: str,
             a.legend(fontsize=8, loc="best")
     for a in ax[2]:
         a.set_xlabel("t [s]")
-    _mark_end(ax.flat, t_end, end)
-    head = _header(fig, title, "states and tracking error", setting, end, t_end)
+    _mark_end(ax.flat, r.t_end, r.end)
+    head = _header(fig, r.title, "states and tracking error", r.setting, r.end, r.t_end)
     fig.subplots_adjust(top=_top(head), **_MARGINS)
-    p1 = out / f"{title}_states.png"
-    fig.savefig(p1, dpi=90, metadata={"Title": title, "Description": head})
+    path = r.out / f"{r.title}_states.png"
+    fig.savefig(path, dpi=90, metadata={"Title": r.title, "Description": head})
     plt.close(fig)
+    return path
 
+
+def _controls_page(r: _Run) -> Path:
+    """Paper Figs. 2/4/6/8: thrust, sideslip, deflections, attitude, the 3-D path."""
+    t, x, X1r, d, end, deg = r.t, r.x, r.X1r, r.d, r.end, np.degrees
     fig = plt.figure(figsize=(11, 9.5))
     a1 = fig.add_subplot(3, 2, 1)
     _plot(a1, t, x[:, 12], label="T_x")
@@ -166,12 +175,12 @@ def plot_run(series: dict[str, Any], out_dir: str | Path, title: str,
     _plot(a4, t, deg(x[:, 7]), label="alpha")
     a4.set_ylabel("alpha [deg]")
     a5 = fig.add_subplot(3, 2, 4)
-    _plot(a5, t_att, deg(th_ph[:, 1]), label="phi")
-    _plot(a5, t_att, deg(th_ph[:, 0]), label="theta")
+    _plot(a5, r.t_att, deg(r.th_ph[:, 1]), label="phi")
+    _plot(a5, r.t_att, deg(r.th_ph[:, 0]), label="theta")
     a5.set_ylabel("[deg]")
     a5.set_xlabel("t [s]")
     a6 = fig.add_subplot(3, 2, 6, projection="3d")
-    xp, rp = np.vstack([x[::step, :3], x[-1:, :3]]), np.vstack([X1r[::step], X1r[-1:]])
+    xp, rp = np.vstack([x[::r.step, :3], x[-1:, :3]]), np.vstack([X1r[::r.step], X1r[-1:]])
     a6.plot(xp[:, 0], xp[:, 1], -xp[:, 2], label="aircraft")
     a6.plot(rp[:, 0], rp[:, 1], -rp[:, 2], "--", label="reference")
     if end is not None and end[0] != "COMPLETED" and len(x):
@@ -184,10 +193,49 @@ def plot_run(series: dict[str, Any], out_dir: str | Path, title: str,
         if a.get_legend_handles_labels()[0]:
             a.legend(fontsize=8, loc="best")
     a6.legend(fontsize=8)
-    _mark_end((a1, a2, a3, a4, a5), t_end, end)
-    head = _header(fig, title, "thrust, sideslip, deflections, attitude, 3-D path", setting, end, t_end)
+    _mark_end((a1, a2, a3, a4, a5), r.t_end, end)
+    head = _header(fig, r.title, "thrust, sideslip, deflections, attitude, 3-D path", r.setting, end, r.t_end)
     fig.subplots_adjust(top=_top(head), **_MARGINS)
-    p2 = out / f"{title}_controls.png"
-    fig.savefig(p2, dpi=90, metadata={"Title": title, "Description": head})
+    path = r.out / f"{r.title}_controls.png"
+    fig.savefig(path, dpi=90, metadata={"Title": r.title, "Description": head})
     plt.close(fig)
-    return [p1, p2]
+    return path
+
+
+class RunFigures:
+    """A run's two pages: the second drawn at once in a forked copy of this process (:mod:`f18_sil.forked`; when
+    this process has no other thread), the first by :meth:`finish` here; so a caller can start work of its own
+    threads in between."""
+
+    def __init__(self, series: dict[str, Any], out_dir: str | Path, title: str,
+                 scenario: dict[str, Any] | None = None, end: tuple[str, str] | None = None,
+                 parallel: bool = True) -> None:
+        from f18_sil import forked
+
+        self._run = r = _Run(series, out_dir, title, scenario, end)
+        self._child = forked.Forked(lambda _: str(_controls_page(r))) if parallel and forked.can_fork() else None
+
+    def finish(self) -> list[Path]:
+        r = self._run
+        try:
+            states = _states_page(r)
+            if self._child is None:
+                return [states, _controls_page(r)]
+            return [states, Path(self._child.result())]
+        finally:
+            self.abort()
+
+    def abort(self) -> None:
+        """Stop the second page's process if it still runs (the caller failed before :meth:`finish`)."""
+        if self._child is not None:
+            self._child.abort()
+
+
+def plot_run(series: dict[str, Any], out_dir: str | Path, title: str,
+             scenario: dict[str, Any] | None = None, end: tuple[str, str] | None = None,
+             parallel: bool = True) -> list[Path]:
+    """Write ``<title>_states.png`` (paper Figs. 1/3/5/7) and ``<title>_controls.png`` (Figs. 2/4/6/8).
+    ``scenario``: the resolved scenario (its setting goes in the title); ``end``: (end state, reason), marked on
+    every panel when it is not COMPLETED. Each line is its series' min-max :func:`envelope`. ``parallel``: the two
+    pages on two cores (:class:`RunFigures`)."""
+    return RunFigures(series, out_dir, title, scenario, end, parallel).finish()

@@ -2,10 +2,10 @@
 here.
 
 Each model and controller package writes its step functions once, as plain functions of arrays, tuples and named
-tuples (:data:`f18_sil.core.kernels.SOURCES` lists them). This module registers them with numba, so that a compiled function calling
-another one compiles the callee too, and :func:`jit` returns the compiled form of an entry point (the whole loop
-:func:`f18_sil.core.loop.run_loop`, or a node's step function). The readable engine calls the same functions
-uncompiled; an edit of a law changes both. The same functions compiled ahead of time with these options
+tuples (:data:`f18_sil.core.kernels.SOURCES` lists them). This module registers them with numba, so that a compiled
+function calling another one compiles the callee too, and :func:`jit` returns the compiled form of an entry point
+(the whole loop :func:`f18_sil.core.loop.run_loop`, or a node's step function). The readable engine calls the same
+functions uncompiled; an edit of a law changes both. The same functions compiled ahead of time with these options
 (:mod:`f18_sil.core.aot`) run without numba's import (:mod:`f18_sil.core.native`, which falls back to this module).
 
 The compiled code is cached on disk (numba ``cache=True``) in a directory keyed by a hash of every source file

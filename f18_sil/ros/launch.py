@@ -638,6 +638,8 @@ def _finish_outputs(setup: RunSetup, status: dict[str, Any], metrics: dict[str, 
         (d / "metrics.json").write_text(json.dumps(metrics, indent=2))
     (d / "status.json").write_text(json.dumps(status, indent=2))
     if plots and contents is not None:
+        while _IMPORTING:
+            _IMPORTING.pop().join()
         from f18_sil.plots import plot_run
 
         plot_run(contents.series, d / "figures", name, scenario=contents.scenario,
@@ -730,7 +732,14 @@ def _import_plots_meanwhile() -> None:
         with contextlib.suppress(Exception):
             importlib.import_module("f18_sil.plots")
 
-    threading.Thread(target=load, name="import-plots", daemon=True).start()
+    thread = threading.Thread(target=load, name="import-plots", daemon=True)
+    thread.start()
+    _IMPORTING.append(thread)
+
+
+#: the import threads started by :func:`_import_plots_meanwhile`, joined before the figures (which draw their second
+#: page in a forked process: only a process with no other thread forks)
+_IMPORTING: list[Any] = []
 
 
 def _report(setup: RunSetup, ending: Ending, wall: float, args: Any, scen: sc.Scenario) -> int:

@@ -26,7 +26,6 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from f18_sil.core.errors import ScenarioError
-from f18_sil.ros.nodes import NODE_CLASSES, PlantNode
 from f18_sil.ros.stop import ABORT_ACK_S, STOP, abort_reason
 
 EXIT_OK, EXIT_INTERNAL, EXIT_REJECTED, EXIT_ABORTED = 0, 1, 2, 3
@@ -123,7 +122,7 @@ def node_help(role: str) -> str:
     from f18_sil.ros import interfaces as itf
     from f18_sil.ros.rosparams import LEAVES, NODE_PARAMS, NODE_SECTIONS, _wanted
 
-    cls = NODE_CLASSES.get(role)
+    cls = _nodes().NODE_CLASSES.get(role)
     what = (cls.__doc__ or "").strip().splitlines()[0] if cls is not None else "records every topic into an MCAP bag"
     prog = f"f18-{role}"
 
@@ -138,7 +137,7 @@ def node_help(role: str) -> str:
            in NODE_PARAMS.items() if role in roles]
     started = ("Normally started by `f18-sil launch`, which writes its parameters file from a scenario; started "
                "alone, it takes\nthe scenario defaults and waits for the rest of the graph."
-               if role in NODE_CLASSES else
+               if role in _nodes().NODE_CLASSES else
                "Started by `f18-sil launch`, with the run manifest it writes; it stops when the run has ended and "
                "every\nexpected message is in.")
     lines = [f"usage: {prog} [-h] [--ros-args [-r __ns:=/f18] [-p NAME:=VALUE ...] [--params-file FILE]]", "",
@@ -150,7 +149,7 @@ def node_help(role: str) -> str:
              f"ROS parameters (read-only, each with its range in its descriptor): the {len(keys)} scenario keys of "
              f"{', '.join(NODE_SECTIONS[role])}", "  (dotted names, e.g. " + ", ".join(keys[-3:])
              + "; docs/SCENARIOS.md describes every key)"]
-    if role in NODE_CLASSES:
+    if role in _nodes().NODE_CLASSES:
         lines.append("  engine: fast (the laws compiled) or reference (as written, in Python), default fast")
     if role == "plant":
         lines += ["  wait_for_recorder: start only once the recorder is ready, default true",
@@ -173,7 +172,7 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
     node = None
     rc = EXIT_OK
     try:
-        node = PlantNode()
+        node = _nodes().PlantNode()
         executor = EventsExecutor()
         executor.add_node(node)
         freeze_heap()
@@ -219,7 +218,7 @@ def group_main(roles: list[str], argv: list[str]) -> int:
     try:
         executor = EventsExecutor()
         for role in roles:
-            nodes.append(NODE_CLASSES[role]())
+            nodes.append(_nodes().NODE_CLASSES[role]())
             executor.add_node(nodes[-1])
         freeze_heap()
         raise_priority()
@@ -246,6 +245,14 @@ def _report_rss(role: str) -> None:
     import resource
 
     print(f"f18_{role}: peak_rss_kb={resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}", flush=True)
+
+
+def _nodes() -> Any:
+    """The node classes (f18_sil.ros.nodes), imported where a node is built: the recorder's process does without
+    them and the core they bring (numpy's laws, the scenario's configuration), a fifth of its start-up."""
+    from f18_sil.ros import nodes
+
+    return nodes
 
 
 RECORDER_DRAIN_QUIET_S = 0.1  # after a stop request: close once nothing has arrived for this long
@@ -337,8 +344,8 @@ def graph_nodes(manifest: dict[str, Any], cli_args: list[str], context: Any, exe
 
     sim = [Parameter("use_sim_time", Parameter.Type.BOOL, True)]
     for role in ("reference", "outer", "inner"):
-        nodes[role] = NODE_CLASSES[role](context=context, cli_args=cli_args, parameter_overrides=sim)
-    nodes["plant"] = PlantNode(context=context, cli_args=cli_args, parameter_overrides=plant_overrides or [])
+        nodes[role] = _nodes().NODE_CLASSES[role](context=context, cli_args=cli_args, parameter_overrides=sim)
+    nodes["plant"] = _nodes().PlantNode(context=context, cli_args=cli_args, parameter_overrides=plant_overrides or [])
     if record:
         nodes["recorder"] = RecorderNode(Path(manifest["bag_dir"]), manifest["run_id"], manifest,
                                          int(manifest["dt_ns"]), manifest["expected_counts"], namespace=namespace,

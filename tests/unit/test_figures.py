@@ -42,7 +42,7 @@ def test_the_state_panels_overlay_the_reference_with_altitude_up(diverged, tmp_p
     scen, res = diverged
     figs = []
     monkeypatch.setattr(plots.plt, "close", lambda fig: figs.append(fig))
-    plots.plot_run(res.as_arrays(), tmp_path, scen.name, scenario=scen.resolved)
+    plots.plot_run(res.as_arrays(), tmp_path, scen.name, scenario=scen.resolved, parallel=False)  # both pages here
     position = figs[0].axes[0]
     lines = {ln.get_label(): ln for ln in position.get_lines()}
     h = lines["h = -z"].get_ydata()
@@ -77,3 +77,15 @@ def test_a_line_is_its_series_min_max_envelope():
     assert len(ye) <= 2 * b + 1 and ye.max() == y.max() and ye.min() == y.min()
     short = np.arange(100.0)
     assert plots.envelope(short, short, b)[1] is short
+
+
+def test_the_pages_drawn_on_two_cores_are_the_pages_drawn_in_one_process(diverged, tmp_path):
+    """The second page in a forked process (f18_sil.forked) gives the same PNG bytes as both drawn here."""
+    scen, res = diverged
+    end = ("ABORTED", f"diverged: {res.reason}")
+    two = plots.plot_run(res.as_arrays(), tmp_path / "two", scen.name, scenario=scen.resolved, end=end)
+    one = plots.plot_run(res.as_arrays(), tmp_path / "one", scen.name, scenario=scen.resolved, end=end,
+                         parallel=False)
+    assert [p.name for p in two] == [p.name for p in one]
+    for a, b in zip(two, one):
+        assert a.read_bytes() == b.read_bytes(), a.name

@@ -15,7 +15,8 @@ run is bit-identical to it. Controllers are driven by the state messages (the st
 by sim-time timers. The bag still holds every plant step (the blocks), at a fraction of the messages.
 
 ``engine`` (a ROS parameter of every node, default ``fast``): the core steppers' step functions compiled
-(ahead of time, :mod:`f18_sil.core.native`, or by numba, :mod:`f18_sil.core.compiled`); ``reference`` runs the same functions as written, in Python (bit for bit the same).
+(ahead of time, :mod:`f18_sil.core.native`, or by numba, :mod:`f18_sil.core.compiled`); ``reference`` runs the same
+functions as written, in Python (bit for bit the same).
 
 Liveness, on the steady clock (``time.monotonic``) and keyed on the commands' own step index: in lockstep a command
 missing for longer than ``lockstep_timeout_s`` ends the run ABORTED (a node that died or hangs); in real time a late
