@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
@@ -18,7 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from f18_sil.core.closed_loop import ClosedLoopConfig, simulate
+from f18_sil.core.closed_loop import ClosedLoopConfig, simulate_multirate
+from f18_sil.core.loop import SeriesBuffer
 from f18_sil.core.errors import ScenarioError, out_of_range
 from f18_sil.core.metrics import Acceptance, accepted, acceptance_of, deflection_range_deg, metrics_of_run
 
@@ -51,13 +53,24 @@ def draw_factors(seed: int, index: int, names: tuple[str, ...], factor_range: tu
     return {n: float(v) for n, v in zip(names, rng.uniform(lo, hi, size=len(names)))}
 
 
+_LOCAL = threading.local()
+
+
+def _buffer() -> SeriesBuffer:
+    """This thread's series memory (a Dask worker runs tasks in several threads): a run's result is reduced to its
+    row before the thread's next run."""
+    if not hasattr(_LOCAL, "buffer"):
+        _LOCAL.buffer = SeriesBuffer()
+    return _LOCAL.buffer
+
+
 def run_one(base: ClosedLoopConfig, rule: Acceptance, seed: int, index: int, names: tuple[str, ...],
             factor_range: tuple[float, float]) -> dict[str, Any]:
     """One campaign run: its factors, end state, metrics, deflection ranges and acceptance."""
     factors = draw_factors(seed, index, names, factor_range)
     cfg = replace(base, nominal_outer=base.truth.scaled_each(factors, f"*mc{index}"))
     t0 = time.perf_counter()
-    res = simulate(cfg, "multirate", "fast")
+    res = simulate_multirate(cfg, "fast", _buffer())
     m = metrics_of_run(res)
     rng_deg = deflection_range_deg(res.delta_rad)
     ok, why = accepted(m, rng_deg, rule)
@@ -74,7 +87,7 @@ def run_dispersed(resolved: dict[str, Any], truth: Any, rule: Acceptance, index:
 
     cfg = scenario_of_run(resolved, truth, over).config
     t0 = time.perf_counter()
-    res = simulate(cfg, "multirate", "fast")
+    res = simulate_multirate(cfg, "fast", _buffer())
     m = metrics_of_run(res)
     rng_deg = deflection_range_deg(res.delta_rad)
     ok, why = accepted(m, rng_deg, rule)

@@ -35,7 +35,7 @@ from f18_refgen.core.reference import CommandProfile, ReferenceGenerator
 from f18_refgen.core.stepper import ReferenceStepper
 from f18_sil.core.errors import DivergenceError, ParameterError, out_of_range
 from f18_sil.core.loop import (BAD_COMMAND, BAD_STATE, COMPLETED, N_AUG, SINGULAR_B_S, Z_PLANT, Z_REF,
-                               ContinuousWork, Series, run_continuous, run_loop)
+                               ContinuousWork, Series, SeriesBuffer, run_continuous, run_loop)
 from f18_sil.core.schedule import Schedule
 from f18_sim.core.config import Key, keyed
 from f18_sim.core.envelope import Envelope, command_violation, state_violation
@@ -355,16 +355,17 @@ def end_reason(cfg: ClosedLoopConfig, end: int, t_fail_s: float, cond: float, co
     return "completed"
 
 
-def simulate_multirate(cfg: ClosedLoopConfig, engine: str = "fast") -> RunResult:
+def simulate_multirate(cfg: ClosedLoopConfig, engine: str = "fast", buffer: SeriesBuffer | None = None) -> RunResult:
     """The discrete multirate law (outer 50 Hz, inner 500 Hz, plant 1 kHz by default), zero-order holds:
-    :func:`f18_sil.core.loop.run_loop`, compiled (``fast``) or as written (``reference``)."""
+    :func:`f18_sil.core.loop.run_loop`, compiled (``fast``) or as written (``reference``). ``buffer``: the
+    series' memory, reused (the result's arrays are then valid until the buffer's next run)."""
     run = jit_of(engine)(run_loop)
     sched = schedule_of(cfg)
     # the constants and initial states of the nodes' own steppers (their step functions are not called here)
     plant, ref = plant_stepper(cfg, "reference"), reference_stepper(cfg, "reference")
     outer, inner = outer_stepper(cfg, "reference"), inner_stepper(cfg, "reference")
     sensors = sensor_model(cfg, "reference")
-    out = Series.empty(sched.n_steps + 1)
+    out = Series.empty(sched.n_steps + 1) if buffer is None else buffer.series(sched.n_steps + 1)
     fail = np.full(N_STATES, np.nan)
     end, rows, cond, code = run(plant.x.copy(), plant.plant.coefficients, plant.c_accel, cfg.accel_source != "design",
                                 ref.r, ref.gen.segs, ref.gen.lam, outer.K, inner.K, inner.c_nominal,

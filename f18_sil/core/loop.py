@@ -51,6 +51,24 @@ class Series(NamedTuple):
                       f((n, 3), np.nan), f((n, 4), np.nan), f((n, 3), np.nan))
 
 
+class SeriesBuffer:
+    """The memory of one run's :class:`Series`, kept for the next run (a campaign's runs, one after the other): a
+    fresh 80 s series is 20 MB of new pages each run. :meth:`series` returns the first ``n`` rows, all nan as
+    :meth:`Series.empty` makes them; what a run returned from it is overwritten by the next run."""
+
+    def __init__(self) -> None:
+        self._full: Series | None = None
+
+    def series(self, n: int) -> Series:
+        if self._full is None or len(self._full.t_s) < n:
+            self._full = Series.empty(n)
+            return self._full
+        rows = Series(*(a[:n] for a in self._full))
+        for a in rows:
+            a.fill(np.nan)
+        return rows
+
+
 def run_loop(x, c_truth: tuple, c_accel: tuple, use_meas: bool, r, segs, lam, KO: OuterConstants,  # type: ignore[no-untyped-def]
              KI: InnerConstants, c_inner: tuple, env: tuple, sched: Schedule, out: Series, fail, gusts,
              sensors_on: bool, sensor_errors) -> tuple:
