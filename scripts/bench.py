@@ -53,6 +53,33 @@ def _compiled_derivative_us(plant, x, n: int) -> float:
     return (time.perf_counter() - t0) / n * 1e6
 
 
+def dispatch_row(n: int = 20000) -> dict:
+    """One call of the inner law (inner_update, a node's step) through each engine's entry, on the same arguments:
+    the ahead-of-time module behind its guard, the module's function alone, numba's dispatcher; best of three."""
+    import numpy as np
+
+    from f18_inner_ctrl.core.inner import inner_update
+    from f18_sil.core import closed_loop as cl
+    from f18_sil.core import native, scenario as sc
+    from f18_sil.core.compiled import jit
+
+    cfg = sc.load(CASE, ["duration_s=1"]).config
+    st = cl.inner_stepper(cfg, "reference")
+    x = np.ascontiguousarray(cl.plant_stepper(cfg, "reference").x)
+    args = (st.S, st.K, st.c_nominal, x, 0.0)
+    variants = native.state()["entries"].get("f18_inner_ctrl.core.inner.inner_update") or []
+    calls = {"numba's dispatcher": jit(inner_update)}
+    if variants:
+        calls.update({"the module, guarded": native.entry(inner_update), "the module alone": variants[0][0]})
+    row = {"stage": "core: one call of the inner law (a node's step) by entry", "calls": n}
+    for name, f in calls.items():
+        f(*args)
+        best = min(timeit.timeit(lambda: f(*args), number=n) for _ in range(3))
+        row[f"{name} [us]"] = best / n * 1e6
+    row["ahead-of-time module"] = native.status()
+    return row
+
+
 def core_rows(duration_s: float) -> list[dict]:
     from f18_sil.core import scenario as sc
     from f18_sil.core.closed_loop import simulate
@@ -88,6 +115,7 @@ def core_rows(duration_s: float) -> list[dict]:
         if engine == "fast":
             row["compile_or_cache_load_s"] = load_s if mode == "multirate" else load_continuous_s
         rows.append(row)
+    rows.append(dispatch_row())
     return rows
 
 
@@ -103,7 +131,7 @@ def batch_rows(n_runs: int, duration_s: float) -> list[dict]:
     return [{"stage": f"batch uncertainty campaign ({n_runs} runs x {duration_s:g} s)", "runs": n_runs,
              "workers": s["workers"], "wall_s": s["wall_s"], "runs_per_min": s["runs_per_min"],
              "projected_1000_runs_s": 1000 * s["wall_s"] / n_runs, "accepted": s["accepted"],
-             "target": "1000 runs of the 80 s turn within 300 s"}]
+             "target": "1000 runs of the 80 s turn within 60 s on 2 cores"}]
 
 
 def _noop(i: int) -> int:
@@ -360,7 +388,8 @@ def _launch(extra: list[str], bag_dir: Path, duration_s: float) -> dict:
     c = read_bag(bag)
     run_id = bag.name
     rss = {}
-    for log in Path("/tmp").glob(f"f18-{run_id}-*/**/*.log"):
+    # each node's log in the run's folder (logs/), as the launcher writes it (older versions: a folder in /tmp)
+    for log in [*bag.glob("logs/*.log"), *Path("/tmp").glob(f"f18-{run_id}-*/**/*.log")]:
         m = re.findall(r"peak_rss_kb=(\d+)", log.read_text(errors="replace"))
         if m:
             rss[log.stem] = int(m[-1]) / 1024

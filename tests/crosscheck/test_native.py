@@ -35,6 +35,10 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.fixture(scope="module")
 def module_entries():
+    if not native.enabled():
+        pytest.skip("F18_SIL_NATIVE=0: the ahead-of-time module is off in this run")
+    if native.state()["why"] and shutil.which(os.environ.get("CC", "cc")) is None:
+        pytest.skip("no C compiler here: the ahead-of-time module cannot be built (numba's engine runs)")
     if native.state()["why"]:
         r = subprocess.run([sys.executable, "-m", "f18_sil.core.aot"], cwd=ROOT, capture_output=True, text=True,
                            timeout=900)
