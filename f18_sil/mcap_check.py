@@ -84,7 +84,19 @@ class McapScan:
         return self.stop is None and self.footer is not None
 
 
+_INDEX_HEAD = struct.Struct("<HI")  # a message index: channel id, the byte length of its (log time, offset) pairs
+
+
 def _parse(op: int, body: bytes, where: str) -> Any:
+    if op == Opcode.MESSAGE_INDEX:  # one per channel and chunk: its pairs are not used, only checked to fill it
+        if len(body) < _INDEX_HEAD.size:
+            raise Stop("corrupt", f"{where}: a MESSAGE_INDEX record that does not parse (error: {len(body)} "
+                                  "bytes, fewer than its header's 6)")
+        channel_id, n = _INDEX_HEAD.unpack_from(body)
+        take = _INDEX_HEAD.size + 16 * -(-n // 16)  # as mcap's reader: whole pairs until n bytes are read
+        if take != len(body):
+            raise Stop("corrupt", f"{where}: a MESSAGE_INDEX record of {len(body)} bytes whose fields take {take}")
+        return channel_id
     stream = ReadDataStream(io.BytesIO(body))
     try:
         rec = R.Message.read(stream, len(body)) if op == Opcode.MESSAGE else _READERS[op](stream)
