@@ -682,7 +682,8 @@ def cmd_launch(args: Any) -> int:
                   f"~/.cache/f18-sil or run with --engine reference", file=sys.stderr)
             return 2
         if took > 2.0:
-            print(f"compiled the fast path in {took:.0f} s (once per version of the sources)", flush=True)
+            print(f"compiled the fast path in {took:.0f} s (once per version of the sources; `make native` compiles "
+                  "it ahead of time, so that the nodes start without numba)", flush=True)
     with Interrupts() as intr:
         try:
             with domain_lease(args.domain_id) as domain:
