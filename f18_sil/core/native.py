@@ -56,10 +56,12 @@ def _numba_version_text() -> bytes:
     spec = importlib.util.find_spec("numba")
     if spec is None or not spec.origin:
         return b""
+    from f18_sim.core.files import read_capped
+
     try:
-        return (Path(spec.origin).parent / "_version.py").read_bytes()
-    except OSError:
-        return b""
+        return read_capped(Path(spec.origin).parent / "_version.py", "numba's version file", 1 << 20)
+    except Exception:  # noqa: BLE001 - no readable version file: a key that no built module has
+        return b"?"
 
 
 def key() -> str:
@@ -268,7 +270,7 @@ def _load() -> dict[str, Any]:
     except FileNotFoundError:
         return {"entries": {}, "why": "not built for these sources (python -m f18_sil.core.aot builds it)",
                 "folder": where}
-    except (OSError, ValueError, Exception) as exc:  # noqa: BLE001 - any fault here only means: not used
+    except Exception as exc:  # noqa: BLE001 - any fault here only means: not used
         return {"entries": {}, "why": f"refused: {manifest_path}: {exc}", "folder": where}
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT or manifest.get("key") != key():
         return {"entries": {}, "why": f"refused: {manifest_path} is not this version's", "folder": where}
