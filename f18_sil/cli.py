@@ -45,6 +45,8 @@ def save_npz(path: Path, arrays: dict[str, Any]) -> None:
     npz.write(path, arrays)
 
 
+#: how long a figures process not needed after all may take to finish its import before it is killed
+FIGURES_GRACE_S = 5.0
 #: the series the figures draw (f18_sil.plots), all that is sent to the process that draws them
 FIGURE_SERIES = ("t_s", "x", "X1r_ft", "V_chi_gamma_r", "delta_rad")
 
@@ -105,8 +107,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     try:
         return _simulate(args, figures)
     finally:
-        if figures is not None:
-            figures.abort()
+        if figures is not None:  # done, or not needed (bad input, a failure): it ends once its import has
+            figures.abort(grace_s=FIGURES_GRACE_S)
 
 
 def _simulate(args: argparse.Namespace, figures: Any) -> int:

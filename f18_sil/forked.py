@@ -17,6 +17,7 @@ import pickle
 import signal
 import sys
 import threading
+import time
 from typing import Any, Callable
 
 MAX_REPORT_BYTES = 1 << 20
@@ -117,16 +118,25 @@ class Forked:
         how = f"killed by signal {os.WTERMSIG(status)}" if os.WIFSIGNALED(status) else f"status {status}"
         raise RuntimeError(f"a forked process ended without its result ({how})")
 
-    def abort(self) -> None:
-        """Stop the child if it still runs and reap it (idempotent)."""
+    def abort(self, grace_s: float = 0.0) -> None:
+        """Stop the child if it still runs and reap it (idempotent). ``grace_s``: first close its input and let it
+        end by itself for up to this long (a child importing matplotlib may be writing matplotlib's font cache,
+        whose lock file a kill would leave behind), then kill it."""
         for fd in (self._job, self._report):
             if fd >= 0:
                 os.close(fd)
         self._job = self._report = -1
-        if self.pid:
-            try:
-                os.kill(self.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-            os.waitpid(self.pid, 0)
-            self.pid = 0
+        if not self.pid:
+            return
+        deadline = time.monotonic() + grace_s
+        while time.monotonic() < deadline:
+            if os.waitpid(self.pid, os.WNOHANG)[0]:
+                self.pid = 0
+                return
+            time.sleep(0.01)
+        try:
+            os.kill(self.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        os.waitpid(self.pid, 0)
+        self.pid = 0

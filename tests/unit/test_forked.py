@@ -78,3 +78,23 @@ def test_a_process_with_a_second_thread_does_not_fork():
         stop.set()
         th.join()
     assert forked.can_fork()
+
+
+def test_abort_with_grace_lets_a_child_waiting_for_input_end_by_itself():
+    """Its input closed, receive() gives None and the child returns normally (no kill) within the grace."""
+    ended = []
+    child = forked.Forked(lambda receive: receive())
+    pid = child.pid
+    t0 = time.monotonic()
+    child.abort(grace_s=10.0)
+    ended.append(time.monotonic() - t0)
+    assert ended[0] < 5.0
+    with pytest.raises(ChildProcessError):
+        os.waitpid(pid, os.WNOHANG)
+
+
+def test_abort_with_grace_kills_a_child_that_does_not_end():
+    child = forked.Forked(lambda _: time.sleep(60))
+    t0 = time.monotonic()
+    child.abort(grace_s=0.3)
+    assert 0.3 <= time.monotonic() - t0 < 10
