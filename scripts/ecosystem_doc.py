@@ -135,8 +135,9 @@ With a Jazzy install (Ubuntu 24.04, Python 3.12), the checkout is an `ament_pyth
 validated by catkin_pkg in the suite; the ament index marker in `resource/`): put it in a workspace's `src/`,
 install the pip-only dependencies (`pip install mcap mcap-ros2-support numba zstandard lz4 foxglove-sdk` at the
 versions of `pyproject.toml`), then `colcon build --packages-select f18_sil`, `source install/setup.bash` and
-`ros2 run f18_sil f18-plant --help`. The suite builds it with colcon and checks that the node scripts are where
-`ros2 run` looks. The pip path (PyPI's rclpy) works on Python 3.11 and 3.12.
+`ros2 run f18_sil f18-plant --help` (`python3 -m f18_sil.core.aot` builds the compiled module the nodes then run
+without numba's import; it needs a C compiler). The suite builds it with colcon and checks that the node scripts
+are where `ros2 run` looks. The pip path (PyPI's rclpy) works on Python 3.11 and 3.12.
 """
 
 QOS_NAMES = {"LOCKSTEP_QOS": "lockstep", "STATUS_QOS": "status", "LATCHED_QOS": "latched"}
