@@ -103,3 +103,27 @@ def test_campaign_csv_holds_what_the_realistic_rule_reads(tmp_path):
     assert [float(row[f"chatter_{s}_deg_s"]) for s in "are"] == [float(f"{v:.6g}") for v in m["chatter_deg_per_s"]]
     assert float(row["max_thrust_s"]) == m["thrust_limit_s"][1]
     assert json.loads((out / "summary.json").read_text())["acceptance"].startswith("realistic:")
+
+
+def test_a_reused_series_buffer_gives_what_fresh_series_give():
+    """f18_sil.core.loop.SeriesBuffer against Series.empty: a shorter run after a longer one sees only its own rows,
+    all nan before the run (C-contiguous, as the compiled loop takes them), and its result equals a fresh run's."""
+    import numpy as np
+
+    from f18_sil.core.closed_loop import SERIES, simulate_multirate
+    from f18_sil.core.loop import Series, SeriesBuffer
+
+    buf = SeriesBuffer()
+    long_cfg = sc.load("paper-fc1-turn", ["duration_s=1.0"]).config
+    short_cfg = sc.load("paper-fc1-helix", ["duration_s=0.5", "maneuver.t_start_s=0.1"]).config
+    simulate_multirate(long_cfg, "fast", buf)
+    rows = buf.series(501)
+    fresh = Series.empty(501)
+    for a, b in zip(rows, fresh):
+        assert a.shape == b.shape and a.flags.c_contiguous and np.isnan(a).all()
+    reused = simulate_multirate(short_cfg, "fast", buf)
+    alone = simulate_multirate(short_cfg, "fast")
+    assert reused.reason == alone.reason and reused.t_final_s == alone.t_final_s
+    for name in SERIES:
+        np.testing.assert_array_equal(getattr(reused, name), getattr(alone, name), err_msg=name)
+    assert len(buf.series(2001).t_s) == 2001  # a longer run gets new memory
