@@ -603,6 +603,8 @@ def table(rows: list[dict]) -> str:
         st = r["stage"]
         if "round_trip_us" in r:
             res = f"round trip {_f(r['round_trip_us'])} us"
+        elif "calls" in r:  # the dispatch row: one call per entry
+            res = ", ".join(f"{k} {_f(v)}" for k, v in r.items() if k.endswith("[us]"))
         elif st.startswith("core"):
             res = (f"{_f(r['wall_s'])} s wall, x{_f(r['real_time_factor'])} real time, "
                    f"{_f(r['us_per_plant_derivative'])} us/derivative")

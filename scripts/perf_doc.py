@@ -56,7 +56,8 @@ def commands_section(paths: list[Path]) -> str:
             L.append(f"| {stage}: {what} | {cells} | {row.get('target', '') if key == 'wall_s' else ''} |")
     L += ["", "Where the seconds of `f18-sil simulate` go (its phases timed one after the other in one process; "
           "the command itself, in versions that have `f18_sil.forked`, imports matplotlib in a forked process while "
-          "the run computes and draws the two pages on two cores, so its whole is less than their sum):", "", "| phase | " + " | ".join(labels) + " |", "|" + "---|" * (len(runs) + 1)]
+          "the run computes and draws the two pages on two cores, so its whole is less than their sum):", "",
+          "| phase | " + " | ".join(labels) + " |", "|" + "---|" * (len(runs) + 1)]
     phase_rows = [next((x for x in r["rows"] if x["stage"].startswith("command: simulate's phases")), {})
                   for r in runs]
     for key, what in PHASES:
