@@ -12,16 +12,16 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.exceptions import ParameterUninitializedException
-from rclpy.node import Node
-from rclpy.parameter import Parameter
 
 from f18_sil.core import scenario as sc
 from f18_sim.core.config import Key
+
+if TYPE_CHECKING:  # the nodes' side; the launcher writes the parameters file without importing rclpy
+    from rcl_interfaces.msg import ParameterDescriptor
+    from rclpy.node import Node
 
 #: Which scenario sections each node declares (the rest of a document takes the schema defaults there).
 NODE_SECTIONS = {
@@ -85,6 +85,8 @@ def flatten(resolved: dict[str, Any], sections: tuple[str, ...]) -> dict[str, An
 def descriptor(name: str, key: Key) -> ParameterDescriptor:
     """The read-only descriptor of scenario key ``name``: its meaning and unit, its range (inclusive bounds in the
     descriptor; open ends are enforced exactly by the core's validation of the rebuilt scenario)."""
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
     unit = f" [{key.unit}]" if key.unit else ""
     # read-only: a node reads its parameters once, at start-up, so `ros2 param set` is refused rather than
     # accepted and ignored
@@ -141,6 +143,8 @@ def node_param_value(name: str, raw: Any) -> Any:
 
 def declare_node_params(node: Node, role: str) -> dict[str, Any]:
     """Declare the node parameters of ``role`` (read-only, ranged) and return their values, checked."""
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
     out = {}
     for name, (typ, lo, hi, default, roles, meaning) in NODE_PARAMS.items():
         if role not in roles:
@@ -156,6 +160,8 @@ def declare_node_params(node: Node, role: str) -> dict[str, Any]:
 
 
 def declare(node: Node, role: str) -> None:
+    from rclpy.parameter import Parameter
+
     for name, key in LEAVES.items():
         if not _wanted(name, NODE_SECTIONS[role]):
             continue
@@ -167,6 +173,8 @@ def declare(node: Node, role: str) -> None:
 
 def document(node: Node, role: str) -> dict[str, Any]:
     """The scenario document a node's parameters describe (unset keys omitted: the schema defaults apply)."""
+    from rclpy.exceptions import ParameterUninitializedException
+
     doc: dict[str, Any] = {}
     for name, key in LEAVES.items():
         if not _wanted(name, NODE_SECTIONS[role]):
