@@ -25,8 +25,10 @@ import os
 import re
 import stat
 import sys
+from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass
+from operator import attrgetter
 from pathlib import Path
 from typing import Any
 
@@ -173,9 +175,6 @@ def _check_summary(r: Any) -> None:
         raise BagError("the summary's channels differ from the data section's")
     st = r.statistics
     if st is not None:
-        from collections import Counter
-        from operator import attrgetter
-
         counts = dict(Counter(map(attrgetter("channel_id"), r.messages)))
         if st.message_count != len(r.messages) or {k: v for k, v in st.channel_message_counts.items() if v} \
                 != counts:
@@ -397,9 +396,7 @@ def _wire_codecs(s: Scan, namespace: str) -> dict[int, Any]:
     else is None, which then goes through mcap_ros2 as before), for the channels of at least
     :data:`WIRE_MIN_MESSAGES` messages of the expected type. Empty without rclpy: a bag is read without ROS, and a
     message a codec reads gives the values mcap_ros2 gives (the same bytes)."""
-    counts: dict[int, int] = {}
-    for m in s.messages:
-        counts[m.channel_id] = counts.get(m.channel_id, 0) + 1
+    counts = Counter(map(attrgetter("channel_id"), s.messages))
     wanted = {i for i, n in counts.items() if n >= WIRE_MIN_MESSAGES}
     if not wanted or ("rclpy" not in sys.modules and sum(counts[i] for i in wanted) < WIRE_IMPORT_MIN_MESSAGES):
         return {}

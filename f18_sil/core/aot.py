@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import errno
 import hashlib
+import inspect
 import json
 import os
 import shutil
@@ -53,7 +54,8 @@ def _type_spec(t: Any) -> list:
     if isinstance(t, types.Array) and not isinstance(t, types.NestedArray):
         import numpy as np
 
-        return ["array", np.dtype(str(t.dtype)).str, t.ndim, t.layout, not t.mutable, bool(t.aligned)]
+        # not its alignment: numba.typeof does not type by it, and neither does the guard
+        return ["array", np.dtype(str(t.dtype)).str, t.ndim, t.layout, not t.mutable]
     if isinstance(t, (types.NamedTuple, types.NamedUniTuple)):
         cls = t.instance_class
         return ["named", f"{cls.__module__}:{cls.__qualname__}", [_type_spec(e) for e in t.types]]
@@ -138,8 +140,6 @@ def build(where: Path, log: Any = print) -> Path:
             symbol = f"e{n}"
             n += 1
             cc.export(symbol, sig)(fn)
-            import inspect
-
             entries.setdefault(name, []).append({"symbol": symbol, "spec": spec,
                                                  "params": list(inspect.signature(fn).parameters)})
     cc.export(PROBE, types.float64(types.float64, types.float64))(probe_divide)

@@ -329,8 +329,8 @@ def compiled_loop() -> Callable[..., Any]:
     from the cache now (a short run)."""
     from f18_sil.core import native
 
-    if native.entry(run_loop) is not None:
-        return native.entry(run_loop)
+    if (run := native.entry(run_loop)) is not None:
+        return run
     from f18_sil.core.compiled import jit
 
     run = jit(run_loop)

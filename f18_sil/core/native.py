@@ -34,7 +34,7 @@ from f18_sil.core.kernels import source_files
 
 MODULE_NAME = "_f18_native"
 MANIFEST = "manifest.json"
-FORMAT = 1
+FORMAT = 2
 MAX_MODULE_BYTES = 256 << 20
 MAX_MANIFEST_BYTES = 4 << 20
 #: the scalar types as numba types them (numba.typeof), by the Python types that map to them
@@ -124,7 +124,7 @@ class _Guard:
         if kind == "none":
             return f"({v} is None)"
         if kind == "array":
-            _, dtype, ndim, layout, readonly, aligned = spec
+            _, dtype, ndim, layout, readonly = spec
             dt, f = self._name("d", np.dtype(dtype)), self._name("f")
             lay = {"C": f"{f}.c_contiguous", "F": f"(not {f}.c_contiguous and {f}.f_contiguous)",
                    "A": f"not ({f}.c_contiguous or {f}.f_contiguous)"}[layout]
@@ -254,7 +254,8 @@ def _preload_linalg() -> None:
 
 def _load() -> dict[str, Any]:
     """{"entries": {qualified name: [(function, specs, params)]}, "why": why not (or ""), "folder": path}."""
-    where = folder()
+    k = key()
+    where = folder(k)
     if not enabled():
         return {"entries": {}, "why": "off (F18_SIL_NATIVE=0)", "folder": where}
     manifest_path, module_path = where / MANIFEST, where / (MODULE_NAME + importlib.machinery.EXTENSION_SUFFIXES[0])
@@ -272,7 +273,7 @@ def _load() -> dict[str, Any]:
                 "folder": where}
     except Exception as exc:  # noqa: BLE001 - any fault here only means: not used
         return {"entries": {}, "why": f"refused: {manifest_path}: {exc}", "folder": where}
-    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT or manifest.get("key") != key():
+    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT or manifest.get("key") != k:
         return {"entries": {}, "why": f"refused: {manifest_path} is not this version's", "folder": where}
     try:  # the bytes the build checked (a truncated shared object crashes the loader instead of failing)
         from f18_sim.core.files import read_capped
