@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from f18_sil.cli import main
@@ -221,6 +221,7 @@ _path_part = st.sampled_from(["a", "b", ".", "", "run", "a_file", "loop", "fifo"
                                                                  HealthCheck.too_slow])
 @given(doc=_doc, raw=st.booleans(), junk=st.binary(max_size=64), sets=st.lists(_set, max_size=3),
        parts=st.lists(_path_part, min_size=1, max_size=3), overwrite=st.booleans())
+@example(doc={"reference": {}}, raw=False, junk=b"", sets=[], parts=["b", "docs"], overwrite=False)  # a new parent
 def test_cli_answers_any_input_with_0_2_or_3_and_never_a_traceback(user_tree, tmp_path, capsys, doc, raw, junk,
                                                                     sets, parts, overwrite):
     before = _snapshot(user_tree)
@@ -237,9 +238,13 @@ def test_cli_answers_any_input_with_0_2_or_3_and_never_a_traceback(user_tree, tm
     assert "Traceback" not in cap.err + cap.out
     after = _snapshot(user_tree)
     assert {k: v for k, v in after.items() if k in before} == before  # the user's files are untouched
-    depth = len(out.relative_to(user_tree).parts)  # pathlib drops "." and "": the path as the tool sees it
+    out_parts = out.relative_to(user_tree).parts  # pathlib drops "." and "": the path as the tool sees it
+    depth = len(out_parts)
     for k in set(after) - set(before):  # anything new is a result of ours, in a folder with our marker
-        top = user_tree.joinpath(*Path(k).parts[:depth])
+        parts = Path(k).parts
+        if len(parts) < depth and parts == out_parts[:len(parts)] and after[k] is None:
+            continue  # a missing folder on the way to --out, which the tool makes to hold the result
+        top = user_tree.joinpath(*parts[:depth])
         assert (top / MARKER).is_file(), k
     # and clean up our own result (its files, its marker, the folders it created), so that the next example sees
     # the same user tree
