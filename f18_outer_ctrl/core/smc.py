@@ -135,12 +135,90 @@ def eq21_rhs(f_s, s1, K: OuterConstants, i: int) -> float:  # type: ignore[no-un
     return -f_s[i] - K.K2 * s1[i] - K.K1 * sat(s1[i] / K.eps[i])
 
 
+#: bounds on rounding in :func:`condition_bound`, with room: a dot product of up to 6 terms relative to the sum of
+#: its terms' magnitudes (gamma_6 < 7 u, u = 2^-53), and the product of four norms and two quotients
+_DOT_ROUNDING = 16.0 * 2.0 ** -53
+_NORM_ROUNDING = 1e-12
+
+
+def condition_bound(B, limit: float) -> float:  # type: ignore[no-untyped-def]
+    """cond_2(B) of a finite square B, or an upper bound of it that is below ``limit`` / 2: below ``limit``
+    exactly when np.linalg.cond(B) is, and np.linalg.cond(B) itself (LAPACK's SVD) whenever that is not below
+    ``limit``, so that a singular message quotes it. (The halved limit leaves room for the SVD's own error near
+    the limit: a relative p(n) u cond, below 1e-4 at cond 1e10.)
+
+    The SVD costs microseconds a call; most matrices are certified first, in a tenth of that: X an approximate
+    inverse (Gauss-Jordan), R = I - X B with the rounding of its products bounded and
+    added (|fl(x.y) - x.y| <= gamma_n |x|.|y|, Higham, Accuracy and Stability of Numerical Algorithms, 2nd ed.,
+    Sec. 3.1); with ||R|| < 1/2 in the 1- and the infinity-norm, ||B^-1|| <= ||X|| / (1 - ||R||) in each, and
+    ||A||_2 <= sqrt(||A||_1 ||A||_inf) for A = B and B^-1 bounds the 2-norm condition number."""
+    n = B.shape[0]
+    A = np.empty((n, 2 * n))  # [B | I], reduced to [I | X]
+    for i in range(n):
+        for j in range(n):
+            A[i, j] = B[i, j]
+            A[i, n + j] = 1.0 if i == j else 0.0
+    certified = True
+    for col in range(n):
+        piv = col
+        for i in range(col + 1, n):
+            if abs(A[i, col]) > abs(A[piv, col]):
+                piv = i
+        if not abs(A[piv, col]) > 0.0:
+            certified = False
+            break
+        if piv != col:
+            for j in range(2 * n):
+                A[col, j], A[piv, j] = A[piv, j], A[col, j]
+        inv_p = 1.0 / A[col, col]
+        for j in range(2 * n):
+            A[col, j] *= inv_p
+        for i in range(n):
+            if i != col:
+                f = A[i, col]
+                for j in range(2 * n):
+                    A[i, j] -= f * A[col, j]
+    if certified:
+        X = A[:, n:]
+        # |R| entrywise, each with the bound of its own rounding added
+        r_row = np.zeros(n)
+        r_col = np.zeros(n)
+        for i in range(n):
+            for j in range(n):
+                s = 1.0 if i == j else 0.0
+                e = 0.0
+                for k in range(n):
+                    s -= X[i, k] * B[k, j]
+                    e += abs(X[i, k]) * abs(B[k, j])
+                r = abs(s) + _DOT_ROUNDING * (e + 1.0)
+                r_row[i] += r
+                r_col[j] += r
+        r_inf, r_one = np.max(r_row) * (1.0 + _DOT_ROUNDING), np.max(r_col) * (1.0 + _DOT_ROUNDING)
+        if r_inf < 0.5 and r_one < 0.5:
+            b_one = b_inf = x_one = x_inf = 0.0
+            for i in range(n):
+                bi = xi = bj = xj = 0.0
+                for j in range(n):
+                    bi += abs(B[i, j])
+                    xi += abs(X[i, j])
+                    bj += abs(B[j, i])
+                    xj += abs(X[j, i])
+                b_inf, x_inf, b_one, x_one = max(b_inf, bi), max(x_inf, xi), max(b_one, bj), max(x_one, xj)
+            bound = (math.sqrt(b_one) * math.sqrt(b_inf) * math.sqrt(x_one / (1.0 - r_one))
+                     * math.sqrt(x_inf / (1.0 - r_inf)))  # Python floats: an overflow is inf, not a warning
+            bound *= 1.0 + _NORM_ROUNDING
+            if bound < 0.5 * limit:
+                return bound
+    return np.linalg.cond(B)
+
+
 def outer_law(x, R, integrals, a_meas, use_meas: bool, K: OuterConstants, s1, f_s, B_s, u_c,  # type: ignore[no-untyped-def]
               integrand) -> float:
     """Eqs. (12), (13), (21) at state ``x`` and reference rows ``R`` (X1r, X1r', X1r'', X1r'''), into s1, f_s,
     B_s, u_c = (T_dot, omega_v) and integrand = d/dt of ``integrals`` (X1 - X1r, beta). ``a_meas`` is the X1'' of
-    s1 when ``use_meas`` (ERRATA E12), else the design model's. Returns cond(B_s); u_c is left untouched when B_s
-    is singular (not finite, or cond >= :data:`MAX_CONDITION_B_S`)."""
+    s1 when ``use_meas`` (ERRATA E12), else the design model's. Returns cond(B_s), or a bound of it when that is
+    below :data:`MAX_CONDITION_B_S` (:func:`condition_bound`); u_c is left untouched when B_s is singular (not
+    finite, or cond >= :data:`MAX_CONDITION_B_S`)."""
     t = design_terms(x[IV], x[ICHI], x[IGAMMA], x[IMU], x[IALPHA], x[IBETA], x[IT], K.design)
     V, chi, gam = x[IV], x[ICHI], x[IGAMMA]
     v_ned = (V * math.cos(chi) * math.cos(gam), V * math.sin(chi) * math.cos(gam), -V * math.sin(gam))
@@ -170,7 +248,7 @@ def outer_law(x, R, integrals, a_meas, use_meas: bool, K: OuterConstants, s1, f_
         for j in range(4):
             if not math.isfinite(B_s[i, j]):
                 return math.nan
-    cond = np.linalg.cond(B_s)
+    cond = condition_bound(B_s, MAX_CONDITION_B_S)
     if not cond < MAX_CONDITION_B_S:
         return cond
     rhs = np.empty(4)
@@ -213,7 +291,7 @@ def limit_thrust(x, R, s1, f_s, B_s, u_c, integrand, K: OuterConstants) -> bool:
                 b[row] += W[row, i] * rhs_i
                 for j in range(3):
                     A[row, j] += W[row, i] * B_s[i, 1 + j]
-        if np.linalg.cond(A) < MAX_CONDITION_B_S:
+        if condition_bound(A, MAX_CONDITION_B_S) < MAX_CONDITION_B_S:
             omega = np.linalg.solve(A, b)
             for j in range(3):
                 u_c[1 + j] = omega[j]
