@@ -5,14 +5,39 @@ of dying of the signal; then the node's main in f18_sil.ros.run."""
 
 from __future__ import annotations
 
+import atexit
+import os
+import sys
+
 from f18_sil.ros.stop import STOP
+
+
+def end_process(rc: int) -> int:
+    """End a node's process at once with status ``rc`` once its rclpy context is shut down: its nodes are destroyed
+    by then, and with the last of them its DDS participant (deleted, its leaving announced, its shared-memory
+    segment removed), so what Python's finalization would still run is Fast DDS's participant-factory destructor,
+    which sleeps 100 ms after the participants are gone (DomainParticipantFactory::~DomainParticipantFactory), and
+    the freeing of memory that the kernel frees anyway. The atexit callbacks run and the standard streams are
+    flushed first. A process whose context is still up (a teardown that failed half-way) returns ``rc`` and ends the
+    usual way."""
+    import rclpy
+
+    if rclpy.ok():
+        return rc
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed or full log: nothing more can be said there
+            pass
+    os._exit(rc)
 
 
 def _node(role: str) -> int:
     STOP.install()
     from f18_sil.ros import run
 
-    return run.recorder_main() if role == "recorder" else run.node_main(role)
+    return end_process(run.recorder_main() if role == "recorder" else run.node_main(role))
 
 
 def plant_main() -> int:
@@ -64,8 +89,6 @@ def user_main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":  # python -m f18_sil.ros.entry {composed,group,user} ...: the launcher's other processes
-    import sys
-
     if len(sys.argv) >= 2 and sys.argv[1] == "user":  # the user's code handles its own signals
         sys.exit(user_main(sys.argv[2:]))
     STOP.install()
@@ -74,4 +97,4 @@ if __name__ == "__main__":  # python -m f18_sil.ros.entry {composed,group,user} 
     if len(sys.argv) < 2 or sys.argv[1] not in _run.PROCESSES:
         print(f"usage: python -m f18_sil.ros.entry {{{','.join(_run.PROCESSES)}}} ...", file=sys.stderr)
         sys.exit(_run.EXIT_REJECTED)
-    sys.exit(_run.PROCESSES[sys.argv[1]](sys.argv[2:]))
+    sys.exit(end_process(_run.PROCESSES[sys.argv[1]](sys.argv[2:])))
