@@ -6,6 +6,7 @@ of dying of the signal; then the node's main in f18_sil.ros.run."""
 from __future__ import annotations
 
 import atexit
+import gc
 import os
 import sys
 
@@ -35,6 +36,8 @@ def end_process(rc: int) -> int:
 
 def _node(role: str) -> int:
     STOP.install()
+    gc.disable()  # for the imports and the nodes' construction, whose collections walk everything and find little;
+    # run.freeze_heap collects once and turns it on
     from f18_sil.ros import run
 
     return end_process(run.recorder_main() if role == "recorder" else run.node_main(role))
@@ -92,6 +95,7 @@ if __name__ == "__main__":  # python -m f18_sil.ros.entry {composed,group,user} 
     if len(sys.argv) >= 2 and sys.argv[1] == "user":  # the user's code handles its own signals
         sys.exit(user_main(sys.argv[2:]))
     STOP.install()
+    gc.disable()  # as in _node
     from f18_sil.ros import run as _run
 
     if len(sys.argv) < 2 or sys.argv[1] not in _run.PROCESSES:

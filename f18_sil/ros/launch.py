@@ -404,7 +404,8 @@ class RunProgress:
     folder (``F18_PROGRESS_FILE``; a file of ours, read capped)."""
 
     def __init__(self, setup: RunSetup, quiet: bool, on_start: Any = None) -> None:
-        """``on_start``: called once, when the first step is reported (the nodes are up)."""
+        """``on_start``: called once, when the plant first reports (step 0, once it is set up: the plant is the
+        node with the most to build, so the nodes' start-up is over then but for the handshake)."""
         from f18_sil.progress import Progress
 
         self.path = setup.work_dir / "progress"
@@ -723,9 +724,10 @@ def cmd_launch(args: Any) -> int:
 
 
 def _import_plots_meanwhile() -> None:
-    """matplotlib's import (about 0.4 s of CPU) in a thread while a lockstep run goes on, once its nodes are up
-    (before, the node processes' start-up has every core); the figures' own import then finds it done or waits for
-    it. A failure here is left to that import to report."""
+    """matplotlib's import (about 0.4 s of CPU) in a thread while a lockstep run starts and goes on, from the
+    plant's first report on (set up: the handshake's settle that follows leaves the cores idle; before, the node
+    processes' start-up has every core); the figures' own import then finds it done or waits for it. A failure
+    here is left to that import to report."""
     import importlib
     import threading
 

@@ -86,12 +86,14 @@ def init_keeping_context(argv: list[str]) -> None:
 
 def freeze_heap() -> None:
     """Collect once, then move every object alive to the collector's permanent generation (``gc.freeze``), once the
-    nodes are built. A full collection walks every tracked object: the modules of rclpy, numpy, scipy and numba make
+    nodes are built, and turn the collector on (the process's entry, f18_sil.ros.entry, turns it off for the
+    start-up). A full collection walks every tracked object: the modules of rclpy, numpy, scipy and numba make
     about 85,000 of them, and one full collection took 43-73 ms here, which in real time stalls the loop for
     dozens of deadlines (the composed process ran one during an 80 s lockstep run). After the freeze a collection
     walks only the objects made since."""
     gc.collect()
     gc.freeze()
+    gc.enable()
 
 
 def raise_priority() -> int:

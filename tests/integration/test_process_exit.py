@@ -74,3 +74,18 @@ def test_a_launch_leaves_no_participant_segment_behind(tmp_path: Path) -> None:
     logs = next(tmp_path.iterdir()) / "logs"
     for role in ("plant", "reference", "outer", "inner", "recorder"):  # each printed its last line before it ended
         assert re.search(rf"f18_{role}: peak_rss_kb=\d+", (logs / f"{role}.log").read_text()), role
+
+
+def test_the_heap_freeze_turns_the_collector_on() -> None:
+    """A node's entry turns the collector off for its start-up; the freeze once the nodes are built turns it on."""
+    import gc
+
+    from f18_sil.ros import run
+
+    gc.disable()
+    try:
+        run.freeze_heap()
+        assert gc.isenabled()
+    finally:
+        gc.unfreeze()
+        gc.enable()

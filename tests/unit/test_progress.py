@@ -60,7 +60,7 @@ def test_simulate_continuous_reports_its_steps_unless_quiet(tmp_path, capsys):
 
 def test_the_launchers_progress_calls_on_start_once_when_the_first_step_is_reported(tmp_path):
     """f18_sil.ros.launch.RunProgress: ``on_start`` (the figures' import during a lockstep run) runs at the first
-    step the plant reports, not before, and once."""
+    step the plant reports (step 0, once the plant is set up), not before, and once."""
     from types import SimpleNamespace
 
     from f18_sil.ros.launch import RunProgress

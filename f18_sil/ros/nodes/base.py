@@ -69,7 +69,7 @@ class F18Node(Node):
         if identity.unavailable() and self.role == "plant":
             self.get_logger().warning(f"publisher identities are not checked: {identity.unavailable()}")
         if self.role != "plant":
-            self._ready_timer = self.create_timer(0.05, self._announce, clock=self.steady)
+            self._ready_timer = self.create_timer(0.01, self._announce, clock=self.steady)
             self._status_sub = identity.VerifiedSubscription(
                 self, itf.TOPICS["run_status"][0], "run_status", self._on_run_status, itf.STATUS_QOS,
                 self.announced, self._on_refused)

@@ -121,9 +121,14 @@ class PlantNode(F18Node):
         self._progress_file = os.environ.get("F18_PROGRESS_FILE", "")  # the launcher's progress bar reads it
         self._next_progress = 0.0
         self._watchdog = self.create_timer(0.05, self._tick, clock=self.steady)
+        # until the run starts, the start-up checks at START_POLL_S too: the handshake ends on a tick
+        self._start_poll = self.create_timer(self.START_POLL_S, self._tick, clock=self.steady)
+        if self._progress_file:  # step 0 at once: the launcher's wait for the nodes ends here, before the handshake
+            self._write_progress(time.monotonic())
 
     # -- start-up and liveness (steady clock) ---------------------------------------------------------------------
     SETTLE_S = 0.3  # after everybody's reader side matched, let the writer sides finish matching too
+    START_POLL_S = 0.01  # how often the graph is looked at before the run starts
 
     def _graph_ready(self) -> bool:
         """Every node announced ready, and the plant's own endpoints are matched; then a short settle time."""
@@ -176,6 +181,7 @@ class PlantNode(F18Node):
             elif self._graph_ready():
                 self.announced.freeze()
                 self.started = True
+                self._start_poll.cancel()
                 self._t_last_progress = now
                 self._status("RUNNING", "graph connected"
                              + (f", real time x{self.rt_factor:g}" if self.rt_factor else ", lockstep"))
@@ -431,6 +437,7 @@ class PlantNode(F18Node):
 
     def _finish(self, state: str, reason: str) -> None:
         self.end_state, self.end_reason = state, reason
+        self._start_poll.cancel()
         if self._progress_file:
             self._write_progress(time.monotonic())  # where the run ended
         # the end state first, on the status topic (KEEP_LAST: it never blocks); the deferred /clock and odom of the
