@@ -66,6 +66,23 @@ def thrust_limits(x: FloatArray, engine: tuple | None) -> tuple[FloatArray, Floa
     return thrust_limits_series(-x[:, 2], x[:, 3], engine)
 
 
+def columns(fill: Any, n: int) -> FloatArray:
+    """An (n, 3) C-ordered float64 array whose column i ``fill(i, out)`` writes into ``out``, the column's view:
+    the values numpy's whole-array expression gives, element for element, without its inner loop of 3 elements
+    per row, which dominates the time of an expression on (n, 3) arrays and strided views of them."""
+    out = np.empty((n, 3))
+    for i in range(3):
+        fill(i, out[:, i])
+    return out
+
+
+def column_max(a: Any) -> list[float]:
+    """The max of each column of ``a`` ((n, 3), or its three columns): values without a sign (magnitudes), where
+    the order of the comparisons cannot matter, so a column at a time gives what a reduction over axis 0 does."""
+    cols = [a[:, i] for i in range(3)] if isinstance(a, np.ndarray) else list(a)
+    return [float(c.max()) for c in cols]
+
+
 def compute_metrics(t_s: FloatArray, X1_ft: FloatArray, X1r_ft: FloatArray, thrust_lbf: FloatArray,
                     delta_rad: FloatArray, beta_rad: FloatArray, diverged: bool,
                     command_bounds: tuple | None = None,
@@ -83,10 +100,12 @@ def compute_metrics(t_s: FloatArray, X1_ft: FloatArray, X1r_ft: FloatArray, thru
     n = len(t_s)
     if n == 0:
         raise ValueError("no samples")
-    err = np.abs(np.asarray(X1_ft) - np.asarray(X1r_ft))
-    d_deg = np.degrees(np.asarray(delta_rad))
+    X1, X1r, delta = np.asarray(X1_ft), np.asarray(X1r_ft), np.asarray(delta_rad)
+    err = columns(lambda i, out: np.absolute(np.subtract(X1[:, i], X1r[:, i], out=out), out=out), n)
+    d_deg = columns(lambda i, out: np.degrees(delta[:, i], out=out), n)
     duration = float(t_s[-1] - t_s[0])
-    tv = np.sum(np.abs(np.diff(d_deg, axis=0)), axis=0) if n > 1 else np.zeros(3)
+    tv = (np.sum(columns(lambda i, out: np.absolute(np.subtract(d_deg[1:, i], d_deg[:-1, i], out=out), out=out),
+                         n - 1), axis=0) if n > 1 else np.zeros(3))
 
     def lst(a: FloatArray) -> list[float]:
         return [float(v) for v in a]
@@ -94,14 +113,15 @@ def compute_metrics(t_s: FloatArray, X1_ft: FloatArray, X1r_ft: FloatArray, thru
     fte = nav = None
     if position_error_ft is not None:
         nav = np.asarray(position_error_ft, dtype=float)
-        fte = np.abs(np.asarray(X1_ft) + nav - np.asarray(X1r_ft))
+        fte = columns(lambda i, out: np.absolute(np.subtract(np.add(X1[:, i], nav[:, i], out=out), X1r[:, i],
+                                                             out=out), out=out), n)
 
     return {
-        "max_abs_error_ft": lst(err.max(axis=0)),
+        "max_abs_error_ft": column_max(err),
         "final_abs_error_ft": lst(err[-1]),
-        "rms_error_ft": lst(np.sqrt(np.mean(err ** 2, axis=0))),
+        "rms_error_ft": lst(np.sqrt(np.mean(columns(lambda i, out: np.square(err[:, i], out=out), n), axis=0))),
         "max_thrust_lbf": float(np.max(thrust_lbf)),
-        "max_abs_deflection_deg": lst(np.abs(d_deg).max(axis=0)),
+        "max_abs_deflection_deg": column_max(np.abs(d_deg[:, i]) for i in range(3)),
         "final_abs_deflection_deg": lst(np.abs(d_deg[-1])),
         "chatter_deg_per_s": lst(tv / duration) if duration > 0 else [0.0, 0.0, 0.0],
         "max_abs_beta_deg": float(np.degrees(np.max(np.abs(beta_rad)))),
@@ -110,9 +130,9 @@ def compute_metrics(t_s: FloatArray, X1_ft: FloatArray, X1r_ft: FloatArray, thru
             np.asarray(t_s), np.asarray(thrust_lbf), *thrust_limits_lbf)),
         "deflection_range_abs_deg": None if surfaces is None else deflection_range_deg(delta_rad, surfaces[0]),
         "surface_limits_abs_deg": None if surfaces is None else surfaces[1],
-        "max_abs_tracking_error_ft": None if fte is None else lst(fte.max(axis=0)),
+        "max_abs_tracking_error_ft": None if fte is None else column_max(fte),
         "final_abs_tracking_error_ft": None if fte is None else lst(fte[-1]),
-        "max_abs_nav_error_ft": None if nav is None else lst(np.abs(nav).max(axis=0)),
+        "max_abs_nav_error_ft": None if nav is None else column_max(np.abs(nav[:, i]) for i in range(3)),
         "t_final_s": float(t_s[-1]),
         "diverged": bool(diverged),
     }
@@ -129,7 +149,8 @@ ACCEPT_FINAL_TURN_ERROR_FT = 0.01
 def deflection_range_deg(delta_rad: FloatArray, trim_rad: tuple = (0.0, 0.0, 0.0)) -> list[list[float]]:
     """[[min, max] per surface (a, r, e)] in degrees: of the perturbations, or with ``trim_rad`` the signed
     absolute deflections."""
-    d = np.degrees(np.asarray(delta_rad) + np.asarray(trim_rad))
+    delta, trim = np.asarray(delta_rad), np.asarray(trim_rad)
+    d = columns(lambda i, out: np.degrees(np.add(delta[:, i], trim[i], out=out), out=out), len(delta))
     return [[float(d[:, i].min()), float(d[:, i].max())] for i in range(3)]
 
 
