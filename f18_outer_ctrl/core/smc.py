@@ -141,14 +141,22 @@ _DOT_ROUNDING = 16.0 * 2.0 ** -53
 _NORM_ROUNDING = 1e-12
 
 
+def condition_number(B, limit: float) -> float:  # type: ignore[no-untyped-def]
+    """cond_2(B) of a finite square B (LAPACK's SVD), for the test ``< limit``. The compiled engines run
+    :func:`condition_bound` in its place (f18_sil.core.kernels.REPLACED): the same decision, and the same value
+    when it is not below ``limit``, in a tenth of the time there; in Python its loops would cost eight times
+    the SVD."""
+    return np.linalg.cond(B)
+
+
 def condition_bound(B, limit: float) -> float:  # type: ignore[no-untyped-def]
     """cond_2(B) of a finite square B, or an upper bound of it that is below ``limit`` / 2: below ``limit``
     exactly when np.linalg.cond(B) is, and np.linalg.cond(B) itself (LAPACK's SVD) whenever that is not below
     ``limit``, so that a singular message quotes it. (The halved limit leaves room for the SVD's own error near
     the limit: a relative p(n) u cond, below 1e-4 at cond 1e10.)
 
-    The SVD costs microseconds a call; most matrices are certified first, in a tenth of that: X an approximate
-    inverse (Gauss-Jordan), R = I - X B with the rounding of its products bounded and
+    The SVD costs microseconds a call in compiled code; most matrices are certified first, in a tenth of that:
+    X an approximate inverse (Gauss-Jordan), R = I - X B with the rounding of its products bounded and
     added (|fl(x.y) - x.y| <= gamma_n |x|.|y|, Higham, Accuracy and Stability of Numerical Algorithms, 2nd ed.,
     Sec. 3.1); with ||R|| < 1/2 in the 1- and the infinity-norm, ||B^-1|| <= ||X|| / (1 - ||R||) in each, and
     ||A||_2 <= sqrt(||A||_1 ||A||_inf) for A = B and B^-1 bounds the 2-norm condition number."""
@@ -216,8 +224,8 @@ def outer_law(x, R, integrals, a_meas, use_meas: bool, K: OuterConstants, s1, f_
               integrand) -> float:
     """Eqs. (12), (13), (21) at state ``x`` and reference rows ``R`` (X1r, X1r', X1r'', X1r'''), into s1, f_s,
     B_s, u_c = (T_dot, omega_v) and integrand = d/dt of ``integrals`` (X1 - X1r, beta). ``a_meas`` is the X1'' of
-    s1 when ``use_meas`` (ERRATA E12), else the design model's. Returns cond(B_s), or a bound of it when that is
-    below :data:`MAX_CONDITION_B_S` (:func:`condition_bound`); u_c is left untouched when B_s is singular (not
+    s1 when ``use_meas`` (ERRATA E12), else the design model's. Returns cond(B_s) (compiled: or a bound of it
+    below :data:`MAX_CONDITION_B_S`, :func:`condition_number`); u_c is left untouched when B_s is singular (not
     finite, or cond >= :data:`MAX_CONDITION_B_S`)."""
     t = design_terms(x[IV], x[ICHI], x[IGAMMA], x[IMU], x[IALPHA], x[IBETA], x[IT], K.design)
     V, chi, gam = x[IV], x[ICHI], x[IGAMMA]
@@ -248,7 +256,7 @@ def outer_law(x, R, integrals, a_meas, use_meas: bool, K: OuterConstants, s1, f_
         for j in range(4):
             if not math.isfinite(B_s[i, j]):
                 return math.nan
-    cond = condition_bound(B_s, MAX_CONDITION_B_S)
+    cond = condition_number(B_s, MAX_CONDITION_B_S)
     if not cond < MAX_CONDITION_B_S:
         return cond
     rhs = np.empty(4)
@@ -291,7 +299,7 @@ def limit_thrust(x, R, s1, f_s, B_s, u_c, integrand, K: OuterConstants) -> bool:
                 b[row] += W[row, i] * rhs_i
                 for j in range(3):
                     A[row, j] += W[row, i] * B_s[i, 1 + j]
-        if condition_bound(A, MAX_CONDITION_B_S) < MAX_CONDITION_B_S:
+        if condition_number(A, MAX_CONDITION_B_S) < MAX_CONDITION_B_S:
             omega = np.linalg.solve(A, b)
             for j in range(3):
                 u_c[1 + j] = omega[j]

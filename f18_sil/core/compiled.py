@@ -5,7 +5,8 @@ Each model and controller package writes its step functions once, as plain funct
 tuples (:data:`f18_sil.core.kernels.SOURCES` lists them). This module registers them with numba, so that a compiled
 function calling another one compiles the callee too, and :func:`jit` returns the compiled form of an entry point
 (the whole loop :func:`f18_sil.core.loop.run_loop`, or a node's step function). The readable engine calls the same
-functions uncompiled; an edit of a law changes both. The same functions compiled ahead of time with these options
+functions uncompiled; an edit of a law changes both. The one exception, :data:`f18_sil.core.kernels.REPLACED`, is
+a numerical test (is B_s singular?) that compiled code answers by another route, the same answer, faster there. The same functions compiled ahead of time with these options
 (:mod:`f18_sil.core.aot`) run without numba's import (:mod:`f18_sil.core.native`, which falls back to this module).
 
 The compiled code is cached on disk (numba ``cache=True``) in a directory keyed by a hash of every source file
@@ -26,13 +27,16 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numba
-from numba.extending import register_jitable
+from numba.extending import overload, register_jitable
 
-from f18_sil.core.kernels import INLINED, SOURCES, source_files
+from f18_sil.core.kernels import INLINED, REPLACED, SOURCES, source_files
 
 for _mod, _names in SOURCES:
     for _name in _names:
         register_jitable(inline="always" if _name in INLINED else "never")(getattr(_mod, _name))
+for _mod, _name, _by in REPLACED:  # compiled as register_jitable compiles a function, the replacement in its place
+    overload(getattr(_mod, _name), jit_options={"inline": "never"}, strict=False)(
+        lambda *args, _impl=getattr(_mod, _by): _impl)
 
 
 def _cache_dir() -> str:

@@ -36,6 +36,10 @@ SOURCES = (
     (wire_units, ("through_wire", "state_through_wire")),
     (loop, ("run_loop", "continuous_rates", "run_continuous")),
 )
+#: (module, function, its compiled replacement): in compiled code the replacement runs wherever the function is
+#: called; the same results wherever their callers look (tests/unit/test_condition_bound.py), faster there, and
+#: slower in Python, where the function itself runs
+REPLACED = ((smc, "condition_number", "condition_bound"),)
 #: inlined into their callers by numba's IR inliner (small functions called every plant step: a call with array
 #: arguments costs more than their body). Only these: inlining the laws, or functions that change a named tuple's
 #: arrays, compiled to wrong results here (numba 0.68.1, warning "variable ... is not in scope"); the golden and

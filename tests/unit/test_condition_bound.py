@@ -1,6 +1,7 @@
-"""The outer law's singularity test, f18_outer_ctrl.core.smc.condition_bound: an upper bound of cond_2(B) that
-decides ``< MAX_CONDITION_B_S`` as np.linalg.cond does, against the condition number computed to 50 digits
-(mpmath's SVD) and against LAPACK's, on matrices of known conditioning across and around the limit."""
+"""The outer law's singularity test in compiled code, f18_outer_ctrl.core.smc.condition_bound (in place of
+condition_number, LAPACK's SVD, which the readable engine runs): an upper bound of cond_2(B) that decides
+``< MAX_CONDITION_B_S`` as np.linalg.cond does, against the condition number computed to 50 digits (mpmath's SVD)
+and against LAPACK's, on matrices of known conditioning across and around the limit."""
 
 from __future__ import annotations
 
@@ -10,7 +11,9 @@ import mpmath
 import numpy as np
 import pytest
 
-from f18_outer_ctrl.core.smc import MAX_CONDITION_B_S, condition_bound
+import numba
+
+from f18_outer_ctrl.core.smc import MAX_CONDITION_B_S, condition_bound, condition_number
 from f18_sil.core.compiled import jit
 
 LIMIT = MAX_CONDITION_B_S
@@ -103,8 +106,11 @@ def test_singular_matrices_get_the_svd_value(b: np.ndarray) -> None:
     assert got == svd or (math.isnan(got) and math.isnan(svd))
 
 
-def test_compiled_equals_readable() -> None:
-    """The compiled engine's form (numba, numpy's error model) gives the readable one's bits."""
+def test_compiled_code_runs_the_bound_and_python_the_svd() -> None:
+    """Compiled, condition_number is condition_bound (f18_sil.core.kernels.REPLACED), bit for bit its Python run;
+    in Python it is np.linalg.cond."""
     fast = jit(condition_bound)
+    in_compiled_code = numba.njit(lambda b, limit: condition_number(b, limit))
     for b in matrices(3, 40):
-        assert fast(b, LIMIT) == condition_bound(b, LIMIT)
+        assert fast(b, LIMIT) == condition_bound(b, LIMIT) == in_compiled_code(b, LIMIT)
+        assert condition_number(b, LIMIT) == np.linalg.cond(b)
