@@ -162,10 +162,10 @@ def _chunk_records(out: McapScan, chunk: Any, offset: int) -> None:
         pos += 9 + length
         got.append(rec)
     # apply only once the whole chunk is valid: a damaged chunk contributes nothing
+    declared = {r.id for r in got if isinstance(r, R.Channel)}  # in this chunk, before or after its messages
     for rec in got:
         if isinstance(rec, R.Message):
-            if rec.channel_id not in out.channels and not any(
-                    isinstance(r, R.Channel) and r.id == rec.channel_id for r in got):
+            if rec.channel_id not in out.channels and rec.channel_id not in declared:
                 raise Stop("corrupt", f"{where}: a message on channel {rec.channel_id}, which was never declared")
             if not chunk.message_start_time <= rec.log_time <= chunk.message_end_time:
                 raise Stop("corrupt", f"{where}: a message at {rec.log_time} ns outside the chunk's range")
