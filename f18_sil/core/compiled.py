@@ -6,8 +6,9 @@ tuples (:data:`f18_sil.core.kernels.SOURCES` lists them). This module registers 
 function calling another one compiles the callee too, and :func:`jit` returns the compiled form of an entry point
 (the whole loop :func:`f18_sil.core.loop.run_loop`, or a node's step function). The readable engine calls the same
 functions uncompiled; an edit of a law changes both. The one exception, :data:`f18_sil.core.kernels.REPLACED`, is
-a numerical test (is B_s singular?) that compiled code answers by another route, the same answer, faster there. The same functions compiled ahead of time with these options
-(:mod:`f18_sil.core.aot`) run without numba's import (:mod:`f18_sil.core.native`, which falls back to this module).
+a numerical test (is B_s singular?) that compiled code answers by another route, the same answer, faster there.
+The same functions compiled ahead of time with these options (:mod:`f18_sil.core.aot`) run without numba's import
+(:mod:`f18_sil.core.native`, which falls back to this module).
 
 The compiled code is cached on disk (numba ``cache=True``) in a directory keyed by a hash of every source file
 listed there: numba itself checks only the time stamp of the file the entry point is defined in, and the laws it

@@ -36,8 +36,9 @@ def end_process(rc: int) -> int:
 
 def _node(role: str) -> int:
     STOP.install()
-    gc.disable()  # for the imports and the nodes' construction, whose collections walk everything and find little;
-    # run.freeze_heap collects once and turns it on
+    # no cyclic collection during the imports and the nodes' construction: each walks everything and finds little
+    # (run.freeze_heap collects once the nodes are built, and turns the collector on)
+    gc.disable()
     from f18_sil.ros import run
 
     return end_process(run.recorder_main() if role == "recorder" else run.node_main(role))
