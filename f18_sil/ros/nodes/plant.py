@@ -85,13 +85,9 @@ class PlantNode(F18Node):
         self._rows = np.empty((max(self.n_inner, 1), len(itf.LABELS["state"])))
         self._n_rows = 0
         self._state_si = SCALE["state"]  # the rows go out in SI (f18_sil.core.wire_units)
-        self.state_wire = BlockWire("state", rows=self.state_block_rows)
         self.surface_wire = SurfaceWire()
-        self.outer_state_wire = BlockWire("outer_state", labelled=True, rows=(1,))
         self.thrust_wire = BlockWire("thrust_rate_cmd", labelled=True, rows=(1,))
-        self.clock_wire, self.odom_wire, self.imu_wire = ClockWire(), OdometryWire(), ImuWire()
-        # nav/odom: the state as the controllers see it, with the sensor model's covariances (f18_sil.core.odometry)
-        self.nav_odom_wire = NavOdometryWire()
+        self._outputs_learnt = False  # the codecs of what it publishes in the run: _learn_output_codecs
         self.nav_sensors = sensor_model(self.cfg, "reference") if self.cfg.sensors.on else None
         self.nav_covariance = NavigationCovariance(self.cfg.sensors, self.dt_s)
         self.pub_clock = self._pub("/clock")
@@ -130,6 +126,20 @@ class PlantNode(F18Node):
     SETTLE_S = 0.3  # after everybody's reader side matched, let the writer sides finish matching too
     START_POLL_S = 0.01  # how often the graph is looked at before the run starts
 
+    def _learn_output_codecs(self) -> None:
+        """The codecs of what the plant publishes once the run has started (state and outer_state blocks, /clock,
+        odom, nav/odom, imu), learnt from rclpy's serializer (f18_sil.ros.wire): about 0.15 s of CPU, the most of
+        any node's, so they are learnt when the handshake's settle begins, with the other nodes set up and idle,
+        instead of in the construction, which ends the start-up of all five processes on two cores."""
+        if self._outputs_learnt:
+            return
+        self.state_wire = BlockWire("state", rows=self.state_block_rows)
+        self.outer_state_wire = BlockWire("outer_state", labelled=True, rows=(1,))
+        self.clock_wire, self.odom_wire, self.imu_wire = ClockWire(), OdometryWire(), ImuWire()
+        # nav/odom: the state as the controllers see it, with the sensor model's covariances (f18_sil.core.odometry)
+        self.nav_odom_wire = NavOdometryWire()
+        self._outputs_learnt = True
+
     def _graph_ready(self) -> bool:
         """Every node announced ready, and the plant's own endpoints are matched; then a short settle time."""
         record = bool(self.get_parameter("wait_for_recorder").value)
@@ -145,6 +155,7 @@ class PlantNode(F18Node):
             return False
         if self._t_ready is None:
             self._t_ready = time.monotonic()
+            self._learn_output_codecs()  # within the settle
         return time.monotonic() - self._t_ready >= self.SETTLE_S
 
     def finish_stopped(self) -> None:
@@ -179,6 +190,7 @@ class PlantNode(F18Node):
                 self._finish("ABORTED", "refused to start: " + "; ".join(self.announced.conflicts)
                              + " (another node on this ROS domain claims a role of this run)")
             elif self._graph_ready():
+                self._learn_output_codecs()
                 self.announced.freeze()
                 self.started = True
                 self._start_poll.cancel()
