@@ -76,10 +76,10 @@ def columns(fill: Any, n: int) -> FloatArray:
     return out
 
 
-def column_max(a: Any) -> list[float]:
-    """The max of each column of ``a`` ((n, 3), or its three columns): values without a sign (magnitudes), where
-    the order of the comparisons cannot matter, so a column at a time gives what a reduction over axis 0 does."""
-    cols = [a[:, i] for i in range(3)] if isinstance(a, np.ndarray) else list(a)
+def column_max(cols: Any) -> list[float]:
+    """The max of each of three columns (``a.T`` of an (n, 3) array ``a``, say): of values without a sign
+    (magnitudes), where the order of the comparisons cannot matter, so a column at a time gives what a reduction
+    over axis 0 does."""
     return [float(c.max()) for c in cols]
 
 
@@ -117,11 +117,11 @@ def compute_metrics(t_s: FloatArray, X1_ft: FloatArray, X1r_ft: FloatArray, thru
                                                              out=out), out=out), n)
 
     return {
-        "max_abs_error_ft": column_max(err),
+        "max_abs_error_ft": column_max(err.T),
         "final_abs_error_ft": lst(err[-1]),
         "rms_error_ft": lst(np.sqrt(np.mean(columns(lambda i, out: np.square(err[:, i], out=out), n), axis=0))),
         "max_thrust_lbf": float(np.max(thrust_lbf)),
-        "max_abs_deflection_deg": column_max(np.abs(d_deg[:, i]) for i in range(3)),
+        "max_abs_deflection_deg": column_max(np.abs(c) for c in d_deg.T),
         "final_abs_deflection_deg": lst(np.abs(d_deg[-1])),
         "chatter_deg_per_s": lst(tv / duration) if duration > 0 else [0.0, 0.0, 0.0],
         "max_abs_beta_deg": float(np.degrees(np.max(np.abs(beta_rad)))),
@@ -130,9 +130,9 @@ def compute_metrics(t_s: FloatArray, X1_ft: FloatArray, X1r_ft: FloatArray, thru
             np.asarray(t_s), np.asarray(thrust_lbf), *thrust_limits_lbf)),
         "deflection_range_abs_deg": None if surfaces is None else deflection_range_deg(delta_rad, surfaces[0]),
         "surface_limits_abs_deg": None if surfaces is None else surfaces[1],
-        "max_abs_tracking_error_ft": None if fte is None else column_max(fte),
+        "max_abs_tracking_error_ft": None if fte is None else column_max(fte.T),
         "final_abs_tracking_error_ft": None if fte is None else lst(fte[-1]),
-        "max_abs_nav_error_ft": None if nav is None else column_max(np.abs(nav[:, i]) for i in range(3)),
+        "max_abs_nav_error_ft": None if nav is None else column_max(np.abs(c) for c in nav.T),
         "t_final_s": float(t_s[-1]),
         "diverged": bool(diverged),
     }

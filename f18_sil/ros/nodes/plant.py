@@ -189,8 +189,7 @@ class PlantNode(F18Node):
             if self.announced.conflicts:
                 self._finish("ABORTED", "refused to start: " + "; ".join(self.announced.conflicts)
                              + " (another node on this ROS domain claims a role of this run)")
-            elif self._graph_ready():
-                self._learn_output_codecs()
+            elif self._graph_ready():  # the output codecs learnt by now, in the settle
                 self.announced.freeze()
                 self.started = True
                 self._start_poll.cancel()
