@@ -18,7 +18,7 @@ from typing import Any
 
 import yaml
 
-from f18_sil import __version__
+from f18_sil import __version__, own_process
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_ABORTED = 0, 1, 2, 3
 
@@ -661,6 +661,7 @@ def main(argv: list[str] | None = None) -> int:
 
     if argv is None:  # the command's own process: SIGTERM unwinds as SIGINT does (temporary folders removed)
         signal.signal(signal.SIGTERM, _terminate)
+        own_process()  # one BLAS thread, before numpy's import
     rest = sys.argv[1:] if argv is None else argv
     if rest[:2] == ["campaign", "rerun"]:  # one run of a campaign alone (f18_sil/rerun.py)
         from f18_sil.rerun import main as rerun_main

@@ -30,6 +30,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+import f18_sil  # noqa: E402
+
+f18_sil.own_process()  # as the command's own process: one BLAS thread, before numpy's import
 
 CASE = "paper-fc1-turn"
 

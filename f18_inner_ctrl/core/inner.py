@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from f18_sim.core.config import Key, keyed
 from f18_sim.core.errors import ParameterError, SingularInputMatrixError, out_of_range
+from f18_sim.core.fused import fma
 from f18_sim.core.eom import IP, IV, Plant, rates_rhs
 from f18_sim.core.params import F18Params
 from f18_sim.core.saturation import sat
@@ -184,6 +185,15 @@ def limit_command(cmd: float, prev: float, lo: float, hi: float, max_step: float
     return v
 
 
+def phase_compensated(law: float, sent: float, law_prev: float, pc_gain: float) -> float:
+    """The command into the rate limiter: with phase compensation (``pc_gain`` > 0) the last command sent moved by
+    the law's change since the last update, plus the lag (law - sent) recovered at the rate ``pc_gain``; without,
+    the law's command itself."""
+    if pc_gain > 0.0:
+        return sent + (law - law_prev) + pc_gain * (law_prev - sent)
+    return law
+
+
 class InnerConstants(NamedTuple):
     """What the inner step functions take besides the state (:meth:`InnerStepper.constants` builds it)."""
 
@@ -238,24 +248,36 @@ def inner_law(x, w_cmd, w_dot, xi, eta, K: InnerConstants, c_nominal: tuple, del
     """Eqs. (30), (31), (33), (36), (38), (39) at state ``x`` for the commanded rates ``w_cmd`` and their derivative
     ``w_dot``: the deflections into ``delta``, the memory's derivatives into ``xi_dot``, ``eta_dot``. ``c_nominal``:
     the nominal plant's coefficients (:attr:`f18_sim.core.eom.Plant.coefficients`), for f_omega*."""
-    if K.f_omega_nominal:
-        f_om = rates_rhs(x, 0.0, 0.0, 0.0, c_nominal)
-    else:
-        f_om = (0.0, 0.0, 0.0)  # ERRATA E9: the paper sets the nominal f_omega* to zero
-    v = np.empty(3)
-    for i in range(3):
+    f_om = nominal_rates(x, K.f_omega_nominal, c_nominal)
+    for i in range(3):  # v = -f3* + u_f + u_r into delta, which matvec3 then turns into the deflections
         y = x[IP + i] - w_cmd[i]
         u_f = homogeneity(y, K.l[i], K.mu[i], K.eps)  # Eq. (33)
         s2 = y + xi[i]  # Eq. (36)
         u_r, eta_dot[i] = super_twisting(s2, eta[i], K.p1, K.p2, K.eps)  # Eqs. (38), (39)
         xi_dot[i] = -u_f
         f3 = f_om[i] - w_dot[i]  # Eq. (30)
-        v[i] = -f3 + u_f + u_r
+        delta[i] = -f3 + u_f + u_r
     k = K.V0_ft_s / x[IV]
-    Binv = K.B0_inv * (k * k)  # B_omega* = (V/V0)^2 B0 (Eq. 5)
-    d = Binv @ v  # Eq. (31)
+    matvec3(K.B0_inv, k * k, delta, delta)  # Eq. (31), B_omega*^-1 = (V0/V)^2 B0^-1 (Eq. 5)
+
+
+def nominal_rates(x, on: bool, c_nominal: tuple) -> tuple:  # type: ignore[no-untyped-def]
+    """f_omega* of Eq. (30): the nominal model's (p, q, r)' without deflections, or (``on`` False) zero, as the
+    paper sets it (ERRATA E9)."""
+    if on:
+        return rates_rhs(x, 0.0, 0.0, 0.0, c_nominal)
+    return (0.0, 0.0, 0.0)
+
+
+def matvec3(B, s: float, v, out) -> None:  # type: ignore[no-untyped-def]
+    """``out`` = (s B) v for a 3x3 ``B``: (s B) element by element, then each row's dot product as OpenBLAS's
+    double-precision matrix-vector kernel forms it on x86-64 processors with FMA (what numpy's and numba's ``@``
+    computed here, and the results were first computed with): fma(b2, v2, fma(b0, v0, b1 v1)), added to 0. The
+    same bits on every machine, whatever its BLAS, and no library call (tests/unit/test_fused.py)."""
+    v0, v1, v2 = v[0], v[1], v[2]  # read before ``out`` is written: it may be ``v``
     for i in range(3):
-        delta[i] = d[i]
+        b0, b1, b2 = B[i, 0] * s, B[i, 1] * s, B[i, 2] * s
+        out[i] = 0.0 + fma(b2, v2, fma(b0, v0, b1 * v1))
 
 
 def on_outer_sample(S: InnerState, K: InnerConstants, omega_v, t_s: float) -> None:  # type: ignore[no-untyped-def]
@@ -294,27 +316,29 @@ def rate_transition(S: InnerState, K: InnerConstants, t_s: float, w_cmd, w_dot) 
             S.z_filter[i] = S.z_filter[i] + K.alpha_filter * (S.omega_v[i] - S.z_filter[i])
 
 
-def actuate(S: InnerState, K: InnerConstants, delta, eta_dot) -> None:  # type: ignore[no-untyped-def]
+def actuate(sent, law_prev, limited, K: InnerConstants, delta, eta_dot) -> None:  # type: ignore[no-untyped-def]
     """The command ``delta`` of the law as sent: the actuator's first-order lag (exact for the held command), then
     the rate and position limits (:func:`limit_command`) with anti-windup: eta of an axis is held (its ``eta_dot``
-    zeroed) while a surface acting on it is limited (stabilator: q; aileron or rudder: p and r)."""
+    zeroed) while a surface acting on it is limited (stabilator: q; aileron or rudder: p and r). ``sent``,
+    ``law_prev``, ``limited``: the inner state's ``delta``, ``delta_law`` and ``limited`` (of the last update; only
+    ``delta_law`` and ``limited`` are changed here). Compiled, the three arrays cost less to pass than the whole
+    state."""
     if K.lag_alpha > 0.0:
-        for i in range(3):
-            delta[i] = S.delta[i] + K.lag_alpha * (delta[i] - S.delta[i])
+        for j in range(3):  # (compiled, this function is inlined: a name of its own for each loop)
+            delta[j] = sent[j] + K.lag_alpha * (delta[j] - sent[j])
     if K.limits_on:
         for i in range(3):
-            cmd = delta[i]
-            if K.pc_gain > 0.0:  # move with the law's change, recover the lag (law - sent) at the rate pc_gain
-                cmd = S.delta[i] + (delta[i] - S.delta_law[i]) + K.pc_gain * (S.delta_law[i] - S.delta[i])
-                S.delta_law[i] = delta[i]
-            v = limit_command(cmd, S.delta[i], K.lo[i], K.hi[i], K.max_step[i])
-            S.limited[i] = v != delta[i]
+            cmd = phase_compensated(delta[i], sent[i], law_prev[i], K.pc_gain)
+            if K.pc_gain > 0.0:
+                law_prev[i] = delta[i]
+            v = limit_command(cmd, sent[i], K.lo[i], K.hi[i], K.max_step[i])
+            limited[i] = v != delta[i]
             delta[i] = v
         if K.anti_windup:
-            if S.limited[0] or S.limited[1]:
+            if limited[0] or limited[1]:
                 eta_dot[0] = 0.0
                 eta_dot[2] = 0.0
-            if S.limited[2]:
+            if limited[2]:
                 eta_dot[1] = 0.0
 
 
@@ -326,7 +350,7 @@ def inner_update(S: InnerState, K: InnerConstants, c_nominal: tuple, x, t_s: flo
     inner_law(x, w_cmd, w_dot, S.xi, S.eta, K, c_nominal, delta, xi_dot, eta_dot)
     for i in range(3):
         S.xi[i] = S.xi[i] + K.dt_s * xi_dot[i]
-    actuate(S, K, delta, eta_dot)
+    actuate(S.delta, S.delta_law, S.limited, K, delta, eta_dot)
     for i in range(3):
         S.eta[i] = S.eta[i] + K.dt_s * eta_dot[i]
         S.delta[i] = delta[i]

@@ -86,11 +86,12 @@ def collect_signatures() -> dict[Any, list[Any]]:
     from f18_sil.core import scenario as sc
     from f18_sil.core.closed_loop import check_continuous, plant_stepper, sensor_model, simulate, warm_up
     from f18_sil.core.errors import F18SilError
+    from f18_sil.core.metrics import metrics_of_run
 
     for name in sc.PRESETS:
         cfg = sc.load(name, ["duration_s=0.1"]).config
         warm_up(cfg)
-        simulate(cfg, "multirate", "fast")
+        metrics_of_run(simulate(cfg, "multirate", "fast"))
         plant_stepper(cfg, "fast").advance(np.zeros(3), 0.0)
         sensors = sensor_model(cfg, "fast")  # the controller nodes' own measurements
         sensors.state(0, plant_stepper(cfg, "reference").x)
@@ -115,7 +116,7 @@ def build(where: Path, log: Any = print) -> Path:
     from numba.core import types
     import numba.pycc.compiler as pycc_compiler
 
-    from f18_sil.core.compiled import JIT_OPTIONS
+    from f18_sil.core.compiled import JIT_OPTIONS, guard_inliner
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # numba.pycc announces its deprecation (numba 0.68)
@@ -158,6 +159,7 @@ def build(where: Path, log: Any = print) -> Path:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
+                guard_inliner()  # but not that one
                 cc.compile()
         finally:
             pycc_compiler.Flags = saved

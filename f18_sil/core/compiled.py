@@ -6,7 +6,9 @@ tuples (:data:`f18_sil.core.kernels.SOURCES` lists them). This module registers 
 function calling another one compiles the callee too, and :func:`jit` returns the compiled form of an entry point
 (the whole loop :func:`f18_sil.core.loop.run_loop`, or a node's step function). The readable engine calls the same
 functions uncompiled; an edit of a law changes both. The one exception, :data:`f18_sil.core.kernels.REPLACED`, is
-a numerical test (is B_s singular?) that compiled code answers by another route, the same answer, faster there.
+a numerical test (is B_s singular?) that compiled code answers by another route, the same answer, faster there;
+and the fused multiply-add (:data:`f18_sil.core.kernels.INTRINSICS`) is the processor's instruction in compiled
+code, the exact operation in Python.
 The same functions compiled ahead of time with these options (:mod:`f18_sil.core.aot`) run without numba's import
 (:mod:`f18_sil.core.native`, which falls back to this module).
 
@@ -27,10 +29,41 @@ import os
 from pathlib import Path
 from typing import Any, Callable
 
-import numba
-from numba.extending import overload, register_jitable
+import warnings
 
-from f18_sil.core.kernels import INLINED, REPLACED, SOURCES, source_files
+import numba
+from llvmlite import ir
+from numba.core import types
+from numba.core.errors import NumbaIRAssumptionWarning
+from numba.extending import intrinsic, overload, register_jitable
+
+from f18_sil.core.kernels import INLINED, INTRINSICS, REPLACED, SOURCES, source_files
+
+
+
+def guard_inliner() -> None:
+    """Make numba's warning that its IR inliner lost a name of one of the functions of INLINED an error: a name
+    such a function assigns on two paths (an if, a conditional expression) can be lost, and the code compiled then
+    computes other numbers (numba issue 7802; tests/unit/test_fused.py also checks their sources)."""
+    warnings.filterwarnings("error", message=r"variable '(%s)_v\d+_" % "|".join(INLINED),
+                            category=NumbaIRAssumptionWarning)
+
+
+guard_inliner()
+
+
+@intrinsic
+def _llvm_fma(typingctx, a, b, c):  # type: ignore[no-untyped-def]
+    """a*b + c rounded once: LLVM's fma, the processor's instruction where it has one, else libm's fma."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.call(builder.module.declare_intrinsic("llvm.fma", [ir.DoubleType()] * 3), args)
+
+    return sig, codegen
+
+
+_MACHINE = {"fma": lambda a, b, c: _llvm_fma(a, b, c)}
 
 for _mod, _names in SOURCES:
     for _name in _names:
@@ -38,6 +71,8 @@ for _mod, _names in SOURCES:
 for _mod, _name, _by in REPLACED:  # compiled as register_jitable compiles a function, the replacement in its place
     overload(getattr(_mod, _name), jit_options={"inline": "never"}, strict=False)(
         lambda *args, _impl=getattr(_mod, _by): _impl)
+for _mod, _name in INTRINSICS:
+    overload(getattr(_mod, _name), strict=False)(lambda *args, _impl=_MACHINE[_name]: _impl)
 
 
 def _cache_dir() -> str:

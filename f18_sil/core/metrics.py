@@ -83,6 +83,42 @@ def column_max(cols: Any) -> list[float]:
     return [float(c.max()) for c in cols]
 
 
+#: np.degrees(x) is x * (180 / pi), to the bit
+RAD_TO_DEG = 180.0 / math.pi
+#: what :func:`series_reductions` writes, in order
+REDUCTIONS = ("max_abs_error_ft", "sum_sq_error_ft2", "max_abs_deflection_deg", "total_variation_deg")
+
+
+def series_reductions(X1, X1r, delta, out) -> None:  # type: ignore[no-untyped-def]
+    """The reductions of :func:`compute_metrics` over the rows of a run, in one pass, each as numpy forms it on
+    (n, 3) C-ordered arrays: into ``out`` (4, 3) the :data:`REDUCTIONS` per column, of E = |X1 - X1r| (its max, the
+    sum of E^2) and of the deflections in degrees, d = delta * (180 / pi) (max |d|, the sum of |d(k+1) - d(k)|). A
+    sum adds one row after the other from the first, as np.sum(axis=0) does on an (n, 3) C-ordered array (a
+    column of its own would be summed pairwise: other bits); a max of magnitudes is nan when one of them is
+    (np.max), and their order cannot matter otherwise. ``n`` >= 1; with one row the total variation is 0."""
+    n = X1.shape[0]
+    for i in range(3):
+        e = abs(X1[0, i] - X1r[0, i])
+        e_max, e_sq = e, e * e
+        d_prev = delta[0, i] * RAD_TO_DEG
+        d_max = abs(d_prev)
+        tv = 0.0
+        for k in range(1, n):
+            e = abs(X1[k, i] - X1r[k, i])
+            if e > e_max or e != e:
+                e_max = e
+            e_sq += e * e
+            d = delta[k, i] * RAD_TO_DEG
+            if abs(d) > d_max or d != d:
+                d_max = abs(d)
+            if k == 1:
+                tv = abs(d - d_prev)
+            else:
+                tv += abs(d - d_prev)
+            d_prev = d
+        out[0, i], out[1, i], out[2, i], out[3, i] = e_max, e_sq, d_max, tv
+
+
 def compute_metrics(t_s: FloatArray, X1_ft: FloatArray, X1r_ft: FloatArray, thrust_lbf: FloatArray,
                     delta_rad: FloatArray, beta_rad: FloatArray, diverged: bool,
                     command_bounds: tuple | None = None,
@@ -100,12 +136,13 @@ def compute_metrics(t_s: FloatArray, X1_ft: FloatArray, X1r_ft: FloatArray, thru
     n = len(t_s)
     if n == 0:
         raise ValueError("no samples")
-    X1, X1r, delta = np.asarray(X1_ft), np.asarray(X1r_ft), np.asarray(delta_rad)
-    err = columns(lambda i, out: np.absolute(np.subtract(X1[:, i], X1r[:, i], out=out), out=out), n)
-    d_deg = columns(lambda i, out: np.degrees(delta[:, i], out=out), n)
+    from f18_sil.core.native import fast
+
+    X1, X1r, delta = (np.ascontiguousarray(a, dtype=np.float64) for a in (X1_ft, X1r_ft, delta_rad))
+    red = np.empty((4, 3))
+    fast(series_reductions)(X1, X1r, delta, red)
+    err_max, err_sq, d_max, tv = red
     duration = float(t_s[-1] - t_s[0])
-    tv = (np.sum(columns(lambda i, out: np.absolute(np.subtract(d_deg[1:, i], d_deg[:-1, i], out=out), out=out),
-                         n - 1), axis=0) if n > 1 else np.zeros(3))
 
     def lst(a: FloatArray) -> list[float]:
         return [float(v) for v in a]
@@ -117,12 +154,12 @@ def compute_metrics(t_s: FloatArray, X1_ft: FloatArray, X1r_ft: FloatArray, thru
                                                              out=out), out=out), n)
 
     return {
-        "max_abs_error_ft": column_max(err.T),
-        "final_abs_error_ft": lst(err[-1]),
-        "rms_error_ft": lst(np.sqrt(np.mean(columns(lambda i, out: np.square(err[:, i], out=out), n), axis=0))),
+        "max_abs_error_ft": lst(err_max),
+        "final_abs_error_ft": lst(np.abs(X1[-1] - X1r[-1])),
+        "rms_error_ft": lst(np.sqrt(err_sq / n)),  # np.mean: the sum over n
         "max_thrust_lbf": float(np.max(thrust_lbf)),
-        "max_abs_deflection_deg": column_max(np.abs(c) for c in d_deg.T),
-        "final_abs_deflection_deg": lst(np.abs(d_deg[-1])),
+        "max_abs_deflection_deg": lst(d_max),
+        "final_abs_deflection_deg": lst(np.abs(np.degrees(delta[-1]))),
         "chatter_deg_per_s": lst(tv / duration) if duration > 0 else [0.0, 0.0, 0.0],
         "max_abs_beta_deg": float(np.degrees(np.max(np.abs(beta_rad)))),
         "saturated_fraction": None if command_bounds is None else saturated_fraction(delta_rad, command_bounds),
@@ -149,9 +186,11 @@ ACCEPT_FINAL_TURN_ERROR_FT = 0.01
 def deflection_range_deg(delta_rad: FloatArray, trim_rad: tuple = (0.0, 0.0, 0.0)) -> list[list[float]]:
     """[[min, max] per surface (a, r, e)] in degrees: of the perturbations, or with ``trim_rad`` the signed
     absolute deflections."""
+    # of min(delta) and max(delta), not of every row: x -> degrees(x + trim) never decreases, so it maps the extremes
+    # (nan included) onto the extremes, to the bit (tests/unit/test_metrics_columns.py)
     delta, trim = np.asarray(delta_rad), np.asarray(trim_rad)
-    d = columns(lambda i, out: np.degrees(np.add(delta[:, i], trim[i], out=out), out=out), len(delta))
-    return [[float(d[:, i].min()), float(d[:, i].max())] for i in range(3)]
+    return [[float(np.degrees(delta[:, i].min() + trim[i])), float(np.degrees(delta[:, i].max() + trim[i]))]
+            for i in range(3)]
 
 
 #: The realistic presets' chatter bound [deg/s] (docs/REALISM.md, tests/unit/test_realistic.py): the total variation

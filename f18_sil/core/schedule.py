@@ -88,8 +88,8 @@ def delay_line(s: Schedule, k: int, held_delta, held_thrust, delta, thrust_rate:
     held_thrust[j] = thrust_rate
     if k >= s.delay:
         jo = (k - s.delay) % (s.delay + 1)
-        for i in range(3):
-            applied[i] = held_delta[jo, i]
+        for m in range(3):  # (compiled, this function is inlined: a name of its own for each loop)
+            applied[m] = held_delta[jo, m]
         applied[3] = held_thrust[jo]
 
 

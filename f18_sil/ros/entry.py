@@ -10,6 +10,7 @@ import gc
 import os
 import sys
 
+from f18_sil import own_process
 from f18_sil.ros.stop import STOP
 
 
@@ -39,6 +40,7 @@ def _node(role: str) -> int:
     # no cyclic collection during the imports and the nodes' construction: each walks everything and finds little
     # (run.freeze_heap collects once the nodes are built, and turns the collector on)
     gc.disable()
+    own_process()  # one BLAS thread, before numpy's import
     from f18_sil.ros import run
 
     return end_process(run.recorder_main() if role == "recorder" else run.node_main(role))
@@ -97,6 +99,7 @@ if __name__ == "__main__":  # python -m f18_sil.ros.entry {composed,group,user} 
         sys.exit(user_main(sys.argv[2:]))
     STOP.install()
     gc.disable()  # as in _node
+    own_process()
     from f18_sil.ros import run as _run
 
     if len(sys.argv) < 2 or sys.argv[1] not in _run.PROCESSES:

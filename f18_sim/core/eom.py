@@ -194,9 +194,7 @@ def gust_rhs(x, da: float, dr: float, de: float, thrust_rate: float, ug: float, 
     V, chi, gamma, mu, alpha, beta = x[IV], x[ICHI], x[IGAMMA], x[IMU], x[IALPHA], x[IBETA]
     p, q, r, T = x[IP], x[IQ], x[IR], x[IT]
     m, g = c[1], c[2]
-    Va, aa, ba = V, alpha, beta
-    if ug != 0.0 or vg != 0.0 or wg != 0.0:
-        Va, aa, ba = V - ug, alpha - wg / V, beta - vg / V
+    Va, aa, ba = air_relative(V, alpha, beta, ug, vg, wg)
     L, D, Q = forces(Va, aa, ba, da, dr, de, c, density_ratio(x, c))
     sa, ca, sb, cb = math.sin(alpha), math.cos(alpha), math.sin(beta), math.cos(beta)
     sg, cg, sm, cm = math.sin(gamma), math.cos(gamma), math.sin(mu), math.cos(mu)
@@ -214,10 +212,27 @@ def gust_rhs(x, da: float, dr: float, de: float, thrust_rate: float, ug: float, 
     alphad = q - pw * tb - chid * sm * cg / cb - gamd * cm / cb
     betad = p * sa - r * ca + chid * cg * cm - gamd * sm
     pd, qd, rd = air_rates_rhs(x, Va, aa, ba, da, dr, de, c)
-    Td = thrust_rate
-    if c[_ENGINE_ON] != 0.0:
-        Td = engine_thrust_rate(-x[IZ], V, T, thrust_rate, c[_ENGINE])
+    Td = thrust_derivative(-x[IZ], V, T, thrust_rate, c[_ENGINE])
     return (xd, yd, zd, Vd, chid, gamd, mud, alphad, betad, pd, qd, rd, Td)
+
+
+# gust_rhs assigns each of its names once: compiled code inlines it into its callers (f18_sil.core.kernels.INLINED),
+# and numba's inliner loses track of a name assigned on two paths. The branches are in these two.
+
+def air_relative(V: float, alpha: float, beta: float, ug: float, vg: float, wg: float) -> tuple:
+    """(V, alpha, beta) relative to the air moving at the gust (u_g, v_g, w_g) along the wind axes; exactly
+    (V, alpha, beta) in still air."""
+    if ug != 0.0 or vg != 0.0 or wg != 0.0:
+        return V - ug, alpha - wg / V, beta - vg / V
+    return V, alpha, beta
+
+
+def thrust_derivative(h_ft: float, V: float, T: float, thrust_rate: float, ce: tuple) -> float:
+    """T': the commanded rate itself (the paper's free thrust), or within the engine's bounds when the engine
+    constants ``ce`` (:func:`engine_of`) have one."""
+    if ce[0] != 0.0:  # engine_on
+        return engine_thrust_rate(h_ft, V, T, thrust_rate, ce)
+    return thrust_rate
 
 
 class Plant:

@@ -1,8 +1,8 @@
 """The ahead-of-time module (f18_sil.core.native, built by f18_sil.core.aot) against numba's just-in-time engine:
 every exported function computes the same bits as the just-in-time compile of the same plain function, on the
-arguments the graph's steppers and the two loops give it in every preset; its guard accepts exactly the arguments
-numba types as the signature it was built for; a process that runs it never imports numba; and a module that is
-stale, broken or not a regular file is not used.
+arguments the graph's steppers, the two loops and the metrics give it in every preset; its guard accepts exactly the
+arguments numba types as the signature it was built for; a process that runs it never imports numba; and a module
+that is stale, broken or not a regular file is not used.
 
 The module is built for the checkout's sources first (``make native`` has done it when the suite runs through
 ``make test``; otherwise the first test here builds it, about a minute)."""
@@ -28,6 +28,7 @@ from f18_sil.core import closed_loop as cl
 from f18_sil.core import native
 from f18_sil.core import scenario as sc
 from f18_sil.core.errors import F18SilError
+from f18_sil.core.metrics import metrics_of_run
 from f18_sim.core.stepper import N_ROW_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -116,10 +117,13 @@ def _drive_nodes(cfg) -> None:
 def test_every_exported_function_computes_the_bits_numba_compiles(preset, module_entries, monkeypatch):
     calls: collections.Counter = collections.Counter()
     monkeypatch.setattr(cl, "jit_of", _twin_engine(module_entries, calls))
+    monkeypatch.setattr(native, "fast", _twin_engine(module_entries, calls)("fast"))  # the metrics' reductions
     overrides = ["duration_s=1.5", "maneuver.t_start_s=0.5"]  # into the maneuver within the run
     cfg = sc.load(preset, overrides).config
     _drive_nodes(cfg)
-    assert not cl.simulate(cfg, "multirate", "fast").diverged
+    res = cl.simulate(cfg, "multirate", "fast")
+    assert not res.diverged
+    metrics_of_run(res)
     try:
         cl.check_continuous(cfg)
     except F18SilError:  # a setting the continuous mode does not define
@@ -138,10 +142,11 @@ def test_the_presets_exercise_every_function_of_the_module(module_entries, monke
     """Taken over all presets, the comparison above reaches every exported function."""
     calls: collections.Counter = collections.Counter()
     monkeypatch.setattr(cl, "jit_of", _twin_engine(module_entries, calls))
+    monkeypatch.setattr(native, "fast", _twin_engine(module_entries, calls)("fast"))
     for preset in sc.PRESETS:
         cfg = sc.load(preset, ["duration_s=0.2"]).config
         _drive_nodes(cfg)
-        cl.simulate(cfg, "multirate", "fast")
+        metrics_of_run(cl.simulate(cfg, "multirate", "fast"))
     cl.simulate(sc.load("paper-fc1-turn", ["duration_s=0.2"], "continuous").config, "continuous", "fast")
     assert set(module_entries) == set(calls)
 

@@ -88,7 +88,10 @@ def test_an_interrupted_campaign_resumes_with_only_the_missing_runs(tmp_path):
     import pyarrow.parquet as pq
 
     out = tmp_path / "dask"
-    camp = _campaign(out, 40, "--cluster", "local:1", start_new_session=True)
+    # the first part file is written after 50 runs or 5 s (cluster.FLUSH_ROWS, FLUSH_S): 120 runs on one worker
+    # outlast it by several seconds (0.1 s a run here), so that the kill comes with some runs on disk, not all
+    runs = 120
+    camp = _campaign(out, runs, "--cluster", "local:1", start_new_session=True)
     t_end = time.monotonic() + 300
     while not list((out / "results").glob("part-*.parquet")) and time.monotonic() < t_end and camp.poll() is None:
         time.sleep(0.05)
@@ -96,13 +99,13 @@ def test_an_interrupted_campaign_resumes_with_only_the_missing_runs(tmp_path):
     os.killpg(camp.pid, signal.SIGKILL)  # the campaign and its local workers, at once: a killed job
     camp.communicate(timeout=60)
     on_disk = sum(pq.read_table(p).num_rows for p in (out / "results").glob("part-*.parquet"))
-    assert 0 < on_disk < 40
-    again = _campaign(out, 40, "--cluster", "local:2", "--resume")
+    assert 0 < on_disk < runs
+    again = _campaign(out, runs, "--cluster", "local:2", "--resume")
     _, err = again.communicate(timeout=900)
     assert again.returncode == 0, err
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["cluster"]["computed_now"] == 40 - on_disk and summary["cluster"]["from_earlier"] == on_disk
-    assert (out / "campaign.csv").read_text() == _pool_csv(tmp_path, 40)
+    assert summary["cluster"]["computed_now"] == runs - on_disk and summary["cluster"]["from_earlier"] == on_disk
+    assert (out / "campaign.csv").read_text() == _pool_csv(tmp_path, runs)
     # another campaign's arguments are refused there, naming what differs; nothing is computed
     other = _campaign(out, 40, "--cluster", "local:1", "--resume", "--seed", "2")
     _, err = other.communicate(timeout=120)

@@ -91,7 +91,7 @@ def test_actuator_lag_is_the_exact_first_order_step_response(fc1):
     S = inner_state()
     for n in range(1, 51):
         sent = c.copy()  # the law's command, held constant
-        actuate(S, K, sent, np.zeros(3))
+        actuate(S.delta, S.delta_law, S.limited, K, sent, np.zeros(3))
         S.delta[:] = sent
         np.testing.assert_allclose(sent, c * (1.0 - math.exp(-n * t_i / tau)), rtol=1e-12)
 
@@ -142,7 +142,7 @@ def _limiter(tau_s: float, rate_deg_s: float = 40.0, dt_s: float = 0.002):  # ty
 
     def step(law_rad: float) -> float:
         d = np.array([0.0, 0.0, law_rad])
-        actuate(S, K, d, np.zeros(3))
+        actuate(S.delta, S.delta_law, S.limited, K, d, np.zeros(3))
         S.delta[:] = d
         return float(d[2])
 
