@@ -32,7 +32,10 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 import f18_sil  # noqa: E402
 
-f18_sil.own_process()  # as the command's own process: one BLAS thread, before numpy's import
+#: the keys of f18_sil.PROCESS_ENV that the user's environment does not set: the commands timed here start without
+#: them, as from a user's shell (each sets them itself), while this process runs as the command's own would
+ADDED_ENV = [k for k in f18_sil.PROCESS_ENV if k not in os.environ]
+f18_sil.own_process()  # one BLAS thread, before numpy's import
 
 CASE = "paper-fc1-turn"
 
@@ -502,8 +505,12 @@ def _version() -> str:
 def command_rows_in_temp() -> list[dict]:
     import tempfile
 
-    with tempfile.TemporaryDirectory(prefix="f18-bench-") as work:
-        return command_rows(Path(work))
+    added = {k: os.environ.pop(k) for k in ADDED_ENV if k in os.environ}  # the user's environment for the commands
+    try:
+        with tempfile.TemporaryDirectory(prefix="f18-bench-") as work:
+            return command_rows(Path(work))
+    finally:
+        os.environ.update(added)
 
 
 def adjacent_bound_us(where: str, n: int) -> float:
