@@ -247,7 +247,8 @@ def inner_state() -> InnerState:
 def inner_law(x, w_cmd, w_dot, xi, eta, K: InnerConstants, c_nominal: tuple, delta, xi_dot, eta_dot) -> None:  # type: ignore[no-untyped-def]
     """Eqs. (30), (31), (33), (36), (38), (39) at state ``x`` for the commanded rates ``w_cmd`` and their derivative
     ``w_dot``: the deflections into ``delta``, the memory's derivatives into ``xi_dot``, ``eta_dot``. ``c_nominal``:
-    the nominal plant's coefficients (:attr:`f18_sim.core.eom.Plant.coefficients`), for f_omega*."""
+    the nominal plant's coefficients (:attr:`f18_sim.core.eom.Plant.coefficients`), for f_omega*. ``delta`` holds
+    Eq. (31)'s bracket until the product: none of the inputs may be it."""
     f_om = nominal_rates(x, K.f_omega_nominal, c_nominal)
     for i in range(3):  # v = -f3* + u_f + u_r into delta, which matvec3 then turns into the deflections
         y = x[IP + i] - w_cmd[i]

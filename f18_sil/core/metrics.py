@@ -85,24 +85,22 @@ def column_max(cols: Any) -> list[float]:
 
 #: np.degrees(x) is x * (180 / pi), to the bit
 RAD_TO_DEG = 180.0 / math.pi
-#: what :func:`series_reductions` writes, in order
-REDUCTIONS = ("max_abs_error_ft", "sum_sq_error_ft2", "max_abs_deflection_deg", "total_variation_deg")
 
 
 def series_reductions(X1, X1r, delta, out) -> None:  # type: ignore[no-untyped-def]
     """The reductions of :func:`compute_metrics` over the rows of a run, in one pass, each as numpy forms it on
-    (n, 3) C-ordered arrays: into ``out`` (4, 3) the :data:`REDUCTIONS` per column, of E = |X1 - X1r| (its max, the
-    sum of E^2) and of the deflections in degrees, d = delta * (180 / pi) (max |d|, the sum of |d(k+1) - d(k)|). A
-    sum adds one row after the other from the first, as np.sum(axis=0) does on an (n, 3) C-ordered array (a
-    column of its own would be summed pairwise: other bits); a max of magnitudes is nan when one of them is
-    (np.max), and their order cannot matter otherwise. ``n`` >= 1; with one row the total variation is 0."""
+    (n, 3) C-ordered arrays. Into the rows of ``out`` (4, 3), per column: of E = |X1 - X1r| its max and the sum of
+    E^2; of the deflections in degrees, d = delta * (180 / pi), max |d| and the sum of |d(k+1) - d(k)|. A sum adds
+    one row after the other, as np.sum(axis=0) does on an (n, 3) C-ordered array (a column of its own would be
+    summed pairwise: other bits); a max of magnitudes is nan when one of them is (np.max), and their order cannot
+    matter otherwise. ``n`` >= 1; with one row the total variation is 0."""
     n = X1.shape[0]
     for i in range(3):
         e = abs(X1[0, i] - X1r[0, i])
         e_max, e_sq = e, e * e
         d_prev = delta[0, i] * RAD_TO_DEG
         d_max = abs(d_prev)
-        tv = 0.0
+        tv = 0.0  # + the first |d(1) - d(0)| is that term itself (a magnitude is never -0)
         for k in range(1, n):
             e = abs(X1[k, i] - X1r[k, i])
             if e > e_max or e != e:
@@ -111,10 +109,7 @@ def series_reductions(X1, X1r, delta, out) -> None:  # type: ignore[no-untyped-d
             d = delta[k, i] * RAD_TO_DEG
             if abs(d) > d_max or d != d:
                 d_max = abs(d)
-            if k == 1:
-                tv = abs(d - d_prev)
-            else:
-                tv += abs(d - d_prev)
+            tv += abs(d - d_prev)
             d_prev = d
         out[0, i], out[1, i], out[2, i], out[3, i] = e_max, e_sq, d_max, tv
 
