@@ -53,8 +53,10 @@ class Series(NamedTuple):
 
 class SeriesBuffer:
     """The memory of one run's :class:`Series`, kept for the next run (a campaign's runs, one after the other): a
-    fresh 80 s series is 20 MB of new pages each run. :meth:`series` returns the first ``n`` rows, all nan as
-    :meth:`Series.empty` makes them; what a run returned from it is overwritten by the next run."""
+    fresh 80 s series is 20 MB of new pages each run. :meth:`series` returns the first ``n`` rows as an earlier run
+    left them (nan in new memory): :func:`run_loop` writes every value of each row it records, and a run's result
+    is those rows only (tests/unit/test_campaign.py), so they are not filled again (20 MB written each run, 2% of
+    a campaign's). What a run returned from it is overwritten by the next run."""
 
     def __init__(self) -> None:
         self._full: Series | None = None
@@ -63,10 +65,7 @@ class SeriesBuffer:
         if self._full is None or len(self._full.t_s) < n:
             self._full = Series.empty(n)
             return self._full
-        rows = Series(*(a[:n] for a in self._full))
-        for a in rows:
-            a.fill(np.nan)
-        return rows
+        return Series(*(a[:n] for a in self._full))
 
 
 def run_loop(x, c_truth: tuple, c_accel: tuple, use_meas: bool, r, segs, lam, KO: OuterConstants,  # type: ignore[no-untyped-def]

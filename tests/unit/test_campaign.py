@@ -106,8 +106,9 @@ def test_campaign_csv_holds_what_the_realistic_rule_reads(tmp_path):
 
 
 def test_a_reused_series_buffer_gives_what_fresh_series_give():
-    """f18_sil.core.loop.SeriesBuffer against Series.empty: a shorter run after a longer one sees only its own rows,
-    all nan before the run (C-contiguous, as the compiled loop takes them), and its result equals a fresh run's."""
+    """f18_sil.core.loop.SeriesBuffer against Series.empty: a shorter run after a longer one gets the first rows of
+    the same memory (C-contiguous, as the compiled loop takes them), not filled again, and its result equals a fresh
+    run's."""
     import numpy as np
 
     from f18_sil.core.closed_loop import SERIES, simulate_multirate
@@ -116,14 +117,36 @@ def test_a_reused_series_buffer_gives_what_fresh_series_give():
     buf = SeriesBuffer()
     long_cfg = sc.load("paper-fc1-turn", ["duration_s=1.0"]).config
     short_cfg = sc.load("paper-fc1-helix", ["duration_s=0.5", "maneuver.t_start_s=0.1"]).config
-    simulate_multirate(long_cfg, "fast", buf)
+    long_run = simulate_multirate(long_cfg, "fast", buf)
     rows = buf.series(501)
-    fresh = Series.empty(501)
-    for a, b in zip(rows, fresh):
-        assert a.shape == b.shape and a.flags.c_contiguous and np.isnan(a).all()
+    for a, b in zip(rows, Series.empty(501)):
+        assert a.shape == b.shape and a.flags.c_contiguous
+    np.testing.assert_array_equal(rows.x, long_run.x[:501])  # the long run's rows, as it left them
     reused = simulate_multirate(short_cfg, "fast", buf)
     alone = simulate_multirate(short_cfg, "fast")
     assert reused.reason == alone.reason and reused.t_final_s == alone.t_final_s
     for name in SERIES:
         np.testing.assert_array_equal(getattr(reused, name), getattr(alone, name), err_msg=name)
     assert len(buf.series(2001).t_s) == 2001  # a longer run gets new memory
+
+
+@pytest.mark.parametrize("engine", ["fast", "reference"])
+@pytest.mark.parametrize("case", [["duration_s=2"],
+                                  ["actuators.limits=true", "actuators.phase_compensation_s=0", "duration_s=16"]],
+                         ids=["completed", "aborted"])
+def test_the_loop_writes_every_value_of_every_row_it_returns(case, engine):
+    """What lets SeriesBuffer leave its memory as the last run left it: in a buffer whose every value is a sentinel,
+    a run (one that completes, one that the envelope ends at 14.8 s) leaves none in the rows it returns."""
+    from f18_sil.core.closed_loop import SERIES, schedule_of, simulate_multirate
+    from f18_sil.core.loop import SeriesBuffer
+
+    sentinel = 7.0e300
+    cfg = sc.load("paper-fc1-turn", case).config
+    buf = SeriesBuffer()
+    for a in buf.series(schedule_of(cfg).n_steps + 1):  # the rows the run takes
+        a.fill(sentinel)
+    res = simulate_multirate(cfg, engine, buf)
+    assert res.diverged == (len(case) > 1)
+    for name in SERIES:
+        a = getattr(res, name)
+        assert len(a) and not (a == sentinel).any(), name
