@@ -26,10 +26,9 @@ from __future__ import annotations
 
 import hashlib
 import os
+import warnings
 from pathlib import Path
 from typing import Any, Callable
-
-import warnings
 
 import numba
 from llvmlite import ir
@@ -38,7 +37,6 @@ from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import intrinsic, overload, register_jitable
 
 from f18_sil.core.kernels import INLINED, INTRINSICS, REPLACED, SOURCES, source_files
-
 
 
 def guard_inliner() -> None:
