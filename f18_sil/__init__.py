@@ -1,6 +1,9 @@
 """f18-sil: software-in-the-loop toolkit for robust nonlinear trajectory control of an F/A-18 model."""
 
+from __future__ import annotations
+
 import os
+from collections.abc import MutableMapping
 
 __version__ = "0.1.0"
 
@@ -11,8 +14,9 @@ __version__ = "0.1.0"
 PROCESS_ENV = {"OPENBLAS_NUM_THREADS": "1"}
 
 
-def own_process() -> None:
+def own_process(env: MutableMapping[str, str] | None = None) -> None:
     """Put :data:`PROCESS_ENV` into this process's environment (where the user has not set a key), before numpy is
-    imported: OpenBLAS reads it when it loads. Child processes inherit it."""
+    imported: OpenBLAS reads it when it loads. Child processes inherit it. ``env``: a child's environment instead."""
+    env = os.environ if env is None else env
     for key, value in PROCESS_ENV.items():
-        os.environ.setdefault(key, value)
+        env.setdefault(key, value)

@@ -28,7 +28,7 @@ from typing import Any, Iterator
 
 import yaml
 
-from f18_sil import PROCESS_ENV
+from f18_sil import own_process
 from f18_sil.core import scenario as sc
 from f18_sim.core.errors import F18SilError as F18SilErrorBase
 
@@ -128,8 +128,7 @@ def child_env(domain_id: int) -> dict[str, str]:
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy; it would override the range above
     env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
-    for key, value in PROCESS_ENV.items():  # the nodes' (what the command has set already, when it is one)
-        env.setdefault(key, value)
+    own_process(env)  # the nodes' (what the command has set already, when it is one)
     return env
 
 

@@ -29,7 +29,7 @@ def fma(a: float, b: float, c: float) -> float:
     nc, dc = c.as_integer_ratio()
     num = na * nb * dc + nc * da * db
     if num == 0:  # an exact zero: its sign is that of a*b + c (-0 only when both terms are -0)
-        return a * b + c
+        return p + c
     try:
         return num / (da * db * dc)
     except OverflowError:  # beyond the largest double: rounds to inf

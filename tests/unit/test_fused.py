@@ -74,16 +74,18 @@ def test_the_compiled_fma_is_the_python_one() -> None:
     assert [bits(v) for v in got] == [bits(v) for v in want]
 
 
+def fma_rational(a: float, b: float, c: float) -> float:
+    """a*b + c rounded once, in Fraction arithmetic (another route than fused.fma's integer ratios); an exact zero
+    takes the sign that a*b + c gives it."""
+    q = Fraction(a) * Fraction(b) + Fraction(c)
+    return float(q) if q != 0 else a * b + c
+
+
 def exact_row(b: np.ndarray, s: float, v: np.ndarray) -> float:
     """0 + round(b2 v2 + round(b0 v0 + round(b1 v1))), b = round(s B[i]), in rational arithmetic."""
-    def rnd(q: Fraction) -> float:
-        return float(q)
-
     b0, b1, b2 = (float(b[j] * s) for j in range(3))
-    inner = rnd(Fraction(b0) * Fraction(float(v[0])) + Fraction(b1 * float(v[1]))) if b0 * float(v[0]) + b1 * \
-        float(v[1]) != 0.0 else b0 * float(v[0]) + b1 * float(v[1])
-    whole = Fraction(b2) * Fraction(float(v[2])) + Fraction(inner)
-    return 0.0 + (rnd(whole) if whole != 0 else b2 * float(v[2]) + inner)
+    v0, v1, v2 = (float(x) for x in v)
+    return 0.0 + fma_rational(b2, v2, fma_rational(b0, v0, b1 * v1))
 
 
 def cases_3x3(n: int, seed: int) -> list[tuple[np.ndarray, float, np.ndarray]]:
