@@ -459,7 +459,11 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=SET_HELP)
     la.add_argument("--bag-dir", default="bags", help="bags go to BAG_DIR/<run-id>/ (default: bags)")
     la.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a free one, 1..101)")
-    la.add_argument("--composed", action="store_true", help="all nodes in one process (one executor)")
+    la.add_argument("--composed", action="store_true",
+                    help="all nodes in one process (one executor); the loop topics between them go within the "
+                         "process, and to DDS for any reader outside it (docs/ECOSYSTEM.md)")
+    la.add_argument("--composed-over-dds", action="store_true",
+                    help="with --composed: the loop topics between the nodes over DDS, as between processes")
     la.add_argument("--group", default=None, metavar="ROLES",
                     help="controller nodes that share one process and executor, comma-separated (reference, outer, "
                          "inner), e.g. outer,inner: omega_v_cmd then stays in the process; the others keep theirs")

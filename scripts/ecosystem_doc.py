@@ -34,6 +34,15 @@ launcher. A role can be a node of yours (`--node ROLE=PKG.MODULE:FUNCTION`, `--e
 says what it must do. The readers of a run accept loop messages only from the publishers announced in its ready
 handshake (docs/RELIABILITY.md, "Who may drive the loop").
 
+`--composed` delivers the *lockstep* topics between the nodes of its process within the process, as rclcpp's
+intra-process manager does in a component container (`f18_sil/ros/intra.py`): each message once, as the bytes its
+publisher serialized, in one first-in first-out order, without a DDS round trip. A publisher writes to DDS too
+whenever DDS has a reader of its topic, so a tool outside the process (`ros2 topic echo`, a recorder of yours)
+sees the same topics as from a multi-process run; the handshake (`ready`), `run_status` and the latched
+`reference_path` stay on DDS. A foreign publisher on a loop topic reaches no node of a composed run; the plant
+still names it and counts its messages. `--composed-over-dds` keeps DDS between the composed nodes (the same
+numbers, bit for bit; docs/PERFORMANCE.md has both speeds).
+
 ## Topics
 
 Namespace `/f18` (`/clock` is global). Units are SI (REP 103: m, m/s, m/s^2, rad, N, s), converted from the core's

@@ -544,6 +544,8 @@ def _check_launch_args(args: Any) -> tuple[sc.Scenario, tuple[str, ...], dict[st
                                "process)")
     swaps = parse_swaps(getattr(args, "node", None) or [], getattr(args, "external", None) or [])
     swapped = (*swaps.nodes, *swaps.external)
+    if getattr(args, "composed_over_dds", False) and not args.composed:
+        raise sc.ScenarioError("--composed-over-dds needs --composed (between processes the loop is over DDS anyway)")
     if swapped and args.composed:
         raise sc.ScenarioError(f"--node/--external ({', '.join(swapped)}) and --composed exclude each other "
                                "(--composed runs our nodes in one process; a user's node runs in its own)")
@@ -611,7 +613,7 @@ def _run_composed_process(setup: RunSetup, domain: int, args: Any, rt_priority: 
     env = dict(child_env(domain), F18_ABORT_FILE=str(setup.work_dir / "abort_reason"),
                F18_RT_PRIORITY=str(rt_priority), F18_PROGRESS_FILE=str(setup.work_dir / "progress"))
     cmd = [sys.executable, "-m", "f18_sil.ros.entry", "composed", str(setup.manifest_file), str(setup.params_file),
-           str(args.real_time or 0.0)]
+           str(args.real_time or 0.0), "dds" if getattr(args, "composed_over_dds", False) else "intra"]
     log_dir = setup.bag_dir / "logs"
     log_dir.mkdir(exist_ok=True)
     with open(log_dir / "composed.log", "w") as log:

@@ -47,7 +47,7 @@ def _type_name(cls: type) -> str:
 class RecorderNode(Node):
     def __init__(self, bag_dir: Path, run_id: str, manifest: dict[str, Any], dt_ns: int,
                  expected_counts: dict[str, int], namespace: str = itf.NAMESPACE, compression: str = "none",
-                 **kwargs: Any) -> None:
+                 intra: Any = None, **kwargs: Any) -> None:
         super().__init__("recorder", namespace=namespace, **kwargs)
         self.bag_dir = Path(bag_dir)
         self.bag_dir.mkdir(parents=True, exist_ok=True)
@@ -116,6 +116,8 @@ class RecorderNode(Node):
             handler = self._handler(full, self._stamp_reader(typ, topic))
             if topic == "ready":
                 self._subs.append(self.create_subscription(typ, topic, self._ready_handler(handler), qos, raw=True))
+            elif intra is not None and intra.carries(topic):  # composed: from the process's own publishers
+                self._subs.append(intra.subscribe(full, handler))
             elif not identity.unavailable():
                 reader = identity.GidReader(self, typ, topic, qos)
                 self._readers.append((full, reader, handler))
@@ -123,7 +125,8 @@ class RecorderNode(Node):
             else:
                 self._subs.append(self.create_subscription(typ, topic, handler, qos, raw=True))
             # the type's RIHS01 hash, from this node's own subscription (rosbag2 records the publishers')
-            own = self.get_subscriptions_info_by_topic(full)
+            # (composed: the topics within the process have no DDS reader here; their publishers' is the same type)
+            own = self.get_subscriptions_info_by_topic(full) or self.get_publishers_info_by_topic(full)
             type_hash = str(own[0].topic_type_hash) if own else ""
             self.channels[full] = self.writer.register_channel(
                 topic=full, message_encoding="cdr", schema_id=schemas[tname],

@@ -49,6 +49,41 @@ def spin_until(executor: Any, done: Any, poll_s: float = 0.05, plant: Any = None
         plant.rt_poll()  # real time: the steps that are due
 
 
+INTRA_BUDGET_S = 0.005  # the longest the intra-process queue is emptied before the executor's due events run
+
+
+def spin_graph(executor: Any, intra: Any, done: Any, poll_s: float = 0.05, plant: Any = None) -> None:
+    """:func:`spin_until` for a graph whose loop topics go within the process (``intra``, an
+    :class:`f18_sil.ros.intra.IntraProcess`; None: :func:`spin_until` itself), a turn at a time
+    (:func:`spin_graph_once`)."""
+    if intra is None:
+        spin_until(executor, done, poll_s, plant)
+        return
+    ctx = executor.context
+    real_time = plant is not None and plant.rt_factor > 0.0
+    while not done() and ctx.ok():
+        spin_graph_once(executor, intra, min(poll_s, plant.next_due_s()) if real_time else poll_s)
+        if real_time:
+            plant.rt_poll()  # real time: the steps that are due
+
+
+def spin_graph_once(executor: Any, intra: Any, timeout_s: float) -> None:
+    """One turn of a graph with an intra-process queue: with messages queued, they are handed on for
+    INTRA_BUDGET_S at the most (outside the executor), then the executor runs what is due by now (timers, DDS
+    messages) without waiting; with none, the executor waits for events up to ``timeout_s``, and a message posted
+    meanwhile (by a timer's or a DDS message's callback) ends the wait."""
+    if intra.pending():
+        intra.drain(INTRA_BUDGET_S)
+        executor.spin_until_future_complete(Future(), timeout_sec=0.0)
+        return
+    wake = Future()
+    intra.wait_with(wake)
+    try:
+        executor.spin_until_future_complete(wake, timeout_sec=timeout_s)
+    finally:
+        intra.stop_waiting()
+
+
 ACK_POLL_S = 0.02  # how often the plant's last wait looks whether the recorder has left
 
 
@@ -336,32 +371,40 @@ def close_graph(nodes: dict[str, Any], executor: Any) -> None:
 
 
 def graph_nodes(manifest: dict[str, Any], cli_args: list[str], context: Any, executor: Any, nodes: dict[str, Any],
-                record: bool = True, namespace: str = "/f18", plant_overrides: list[Any] | None = None) -> None:
+                record: bool = True, namespace: str = "/f18", plant_overrides: list[Any] | None = None,
+                intra: Any = None) -> None:
     """Every node of a run in ``context`` (the recorder too, with ``record``), added to ``executor`` and to ``nodes``
     by role as each is built (so that a caller's teardown, :func:`close_graph`, finds every node built before a
-    failure). The controllers and the recorder run on sim time; ``plant_overrides``: the plant's parameters."""
+    failure). The controllers and the recorder run on sim time; ``plant_overrides``: the plant's parameters;
+    ``intra``: the loop topics delivered within the process (:class:`f18_sil.ros.intra.IntraProcess`; spin with
+    :func:`spin_graph`), or None: over DDS."""
     from rclpy.parameter import Parameter
 
     from f18_sil.ros.recorder import RecorderNode
 
     sim = [Parameter("use_sim_time", Parameter.Type.BOOL, True)]
     for role in ("reference", "outer", "inner"):
-        nodes[role] = _nodes().NODE_CLASSES[role](context=context, cli_args=cli_args, parameter_overrides=sim)
-    nodes["plant"] = _nodes().PlantNode(context=context, cli_args=cli_args, parameter_overrides=plant_overrides or [])
+        nodes[role] = _nodes().NODE_CLASSES[role](context=context, cli_args=cli_args, parameter_overrides=sim,
+                                                  intra=intra)
+    nodes["plant"] = _nodes().PlantNode(context=context, cli_args=cli_args, parameter_overrides=plant_overrides or [],
+                                        intra=intra)
     if record:
         nodes["recorder"] = RecorderNode(Path(manifest["bag_dir"]), manifest["run_id"], manifest,
                                          int(manifest["dt_ns"]), manifest["expected_counts"], namespace=namespace,
                                          context=context, compression=manifest.get("compression", "none"),
-                                         parameter_overrides=sim)
+                                         parameter_overrides=sim, intra=intra)
     for n in nodes.values():
         executor.add_node(n)
 
 
 def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "/f18",
                  wait_for_recorder: bool = True, record: bool = True, extra_args: list[str] | None = None,
-                 context: Any = None, domain_id: int | None = None,
-                 real_time_factor: float = 0.0) -> tuple[str, str, dict[str, Any]]:
-    """Every node in one process, one EventsExecutor. Returns (end_state, reason, the nodes by role)."""
+                 context: Any = None, domain_id: int | None = None, real_time_factor: float = 0.0,
+                 intra_process: bool = True) -> tuple[str, str, dict[str, Any]]:
+    """Every node in one process, one EventsExecutor; the loop topics delivered within the process
+    (:mod:`f18_sil.ros.intra`), or with ``intra_process=False`` over DDS as between processes. Returns (end_state,
+    reason, the nodes by role)."""
+    from f18_sil.ros.intra import IntraProcess
 
     args = ["f18-composed", "--ros-args", "-r", f"__ns:={namespace}", "--params-file", str(params_file)]
     args += extra_args or []
@@ -374,23 +417,24 @@ def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "
                    signal_handler_options=SignalHandlerOptions.NO)
     nodes: dict[str, Any] = {}
     executor = EventsExecutor(context=context)
+    intra = IntraProcess() if intra_process else None
     try:
         from rclpy.parameter import Parameter
 
         graph_nodes(manifest, args[1:], context, executor, nodes, record, namespace, [
             Parameter("wait_for_recorder", Parameter.Type.BOOL, bool(record and wait_for_recorder)),
-            Parameter("real_time_factor", Parameter.Type.DOUBLE, float(real_time_factor))])
+            Parameter("real_time_factor", Parameter.Type.DOUBLE, float(real_time_factor))], intra=intra)
         freeze_heap()
         raise_priority()
         plant = nodes["plant"]
         rec = nodes.get("recorder")
-        spin_until(executor, lambda: (plant.end_state is not None and (rec is None or rec.complete()))
+        spin_graph(executor, intra, lambda: (plant.end_state is not None and (rec is None or rec.complete()))
                    or (rec is not None and rec.failed is not None) or bool(STOP), plant=plant)
         if STOP and plant.end_state is None:  # SIGINT/SIGTERM (f18_sil.ros.run composed): ABORTED, on the record
             plant.finish_stopped()
             t_end = time.monotonic() + RECORDER_DRAIN_MAX_S
-            while rec is not None and not rec.complete() and time.monotonic() < t_end:
-                executor.spin_until_future_complete(Future(), timeout_sec=0.02)
+            spin_graph(executor, intra, lambda: rec is None or rec.complete() or time.monotonic() >= t_end,
+                       poll_s=0.02)
         if rec is not None and rec.failed is not None:  # a run that cannot be recorded is stopped
             return "ABORTED", f"recording failed: {rec.failed}", nodes
         return plant.end_state or "ABORTED", plant.end_reason, nodes
@@ -401,15 +445,20 @@ def run_composed(manifest: dict[str, Any], params_file: Path, namespace: str = "
 
 
 def composed_main(argv: list[str]) -> int:
-    """``python -m f18_sil.ros.entry composed MANIFEST PARAMS [REAL_TIME_FACTOR]``: every node in one process (what
-    ``f18-sil launch --composed`` starts). SIGINT/SIGTERM end the run ABORTED, on the record."""
+    """``python -m f18_sil.ros.entry composed MANIFEST PARAMS [REAL_TIME_FACTOR [intra|dds]]``: every node in one
+    process (what ``f18-sil launch --composed`` starts), the loop topics within the process (intra, the default) or
+    over DDS. SIGINT/SIGTERM end the run ABORTED, on the record."""
     from f18_sil.core.safe_io import read_text_capped
 
     STOP.install()
     try:
         manifest = yaml.safe_load(read_text_capped(argv[0], "manifest", 1 << 24, ScenarioError))
         rt = float(argv[2]) if len(argv) > 2 else 0.0
-        state, reason, _ = run_composed(manifest, Path(argv[1]), real_time_factor=rt)
+        transport = argv[3] if len(argv) > 3 else "intra"
+        if transport not in ("intra", "dds"):
+            raise ScenarioError(f"transport = {transport!r} is out of range; allowed: intra, dds")
+        state, reason, _ = run_composed(manifest, Path(argv[1]), real_time_factor=rt,
+                                        intra_process=transport == "intra")
     except ScenarioError as exc:
         print(f"f18-sil composed: parameter refused: {exc}", file=sys.stderr)
         return EXIT_REJECTED

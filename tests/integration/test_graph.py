@@ -36,13 +36,15 @@ def _composed_run(scen, tmp_path, run_id, engine="fast"):  # type: ignore[no-unt
     return read_bag(setup.bag_dir), as_recorded(simulate(scen.config, "multirate", engine))
 
 
-@pytest.fixture(scope="module")
-def composed(tmp_path_factory):
-    """12 s of the FC1 turn (10 s of trim, 2 s of the maneuver) through the composed graph, recorded."""
+@pytest.fixture(scope="module", params=[True, False], ids=["intra-process", "over-dds"])
+def composed(tmp_path_factory, request):
+    """12 s of the FC1 turn (10 s of trim, 2 s of the maneuver) through the composed graph, recorded: its loop topics
+    within the process (f18_sil.ros.intra, the default), and over DDS as between processes."""
     scen = sc.load("paper-fc1-turn", ["duration_s=12"] + SETTING)
     setup = prepare_run(scen, tmp_path_factory.mktemp("bags"), run_id="composed-12s")
     with domain_lease() as domain:
-        state, reason, _ = run_composed(setup.manifest, setup.params_file, domain_id=domain)
+        state, reason, _ = run_composed(setup.manifest, setup.params_file, domain_id=domain,
+                                        intra_process=request.param)
     truth = simulate(scen.config, "multirate")
     return {"setup": setup, "scen": scen, "state": state, "reason": reason, "bag": read_bag(setup.bag_dir),
             "core": as_recorded(truth), "truth": truth}
@@ -212,6 +214,53 @@ def test_replayed_and_rerecorded_bag_holds_the_same_messages(composed, tmp_path)
         assert all(x == y for x, y in zip(sorted(a[t], key=key), sorted(b[t], key=key))), t
 
 
+def test_composed_within_the_process_a_tool_outside_sees_every_loop_message(tmp_path):
+    """The composed graph's loop topics go within its process (f18_sil.ros.intra), and still to DDS for a reader
+    outside it: a tool on a participant of its own, matched before the run, gets every state block and every
+    surface command, byte for byte what the bag holds."""
+    import threading
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from f18_sil.ros import interfaces as itf
+    from f18_sil.ros.replay import iter_raw
+
+    scen = sc.load("paper-fc1-turn", ["duration_s=1"] + SETTING)
+    setup = prepare_run(scen, tmp_path, run_id="tool")
+    got: dict[str, list[bytes]] = {"/f18/state": [], "/f18/surface_cmd": []}
+    with domain_lease() as domain:
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=domain)
+        tool = rclpy.create_node("tool", context=ctx)
+        for topic in got:
+            tool.create_subscription(itf.TOPICS[topic.rsplit("/", 1)[-1]][0], topic, got[topic].append,
+                                     itf.LOCKSTEP_QOS, raw=True)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(tool)
+        stop = threading.Event()
+        spinner = threading.Thread(target=lambda: [ex.spin_once(timeout_sec=0.02) for _ in iter(stop.is_set, True)])
+        spinner.start()
+        try:
+            state, reason, _ = run_composed(setup.manifest, setup.params_file, domain_id=domain)
+            t_end = time.monotonic() + 30
+            while (len(got["/f18/state"]) < setup.manifest["expected_counts"]["/f18/state"]
+                   and time.monotonic() < t_end):
+                time.sleep(0.02)
+        finally:
+            stop.set()
+            spinner.join()
+            tool.destroy_node()
+            rclpy.try_shutdown(context=ctx)
+    assert state == "COMPLETED", reason
+    in_bag: dict[str, list[bytes]] = {t: [] for t in got}
+    for topic, _, _, raw in iter_raw(setup.bag_dir):
+        if topic in in_bag:
+            in_bag[topic].append(bytes(raw))
+    assert len(in_bag["/f18/state"]) == setup.manifest["expected_counts"]["/f18/state"] == 501
+    assert got == in_bag
+
+
 def _launch(tmp_path, tag, extra, args=()):
     cmd = [sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--set", "duration_s=2",
            "--bag-dir", str(tmp_path / tag), "--timeout", "120"] + sum((["--set", s] for s in extra), []) + list(args)
@@ -241,6 +290,20 @@ def test_two_multiprocess_launches_at_once_do_not_see_each_other(tmp_path):
     dom = [line.split("ROS_DOMAIN_ID=")[1].split(",")[0] for line in (out_a + out_b).splitlines()
            if "ROS_DOMAIN_ID=" in line]
     assert len(dom) == 2 and dom[0] != dom[1]
+
+
+@pytest.mark.parametrize("layout", [["--composed"], ["--composed", "--composed-over-dds"]],
+                         ids=["composed", "composed-over-dds"])
+def test_composed_launch_both_ways_equals_the_core(tmp_path, layout):
+    """``launch --composed``: the loop within the process (the default) or over DDS; the same bag either way."""
+    _check_launch(_launch(tmp_path, "c", SETTING, layout), tmp_path, "c", SETTING)
+
+
+def test_composed_over_dds_without_composed_is_refused(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--composed-over-dds",
+                        "--bag-dir", str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "--composed-over-dds needs --composed" in r.stderr, r.stderr
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_bad_parameter_is_refused_before_anything_starts(tmp_path):

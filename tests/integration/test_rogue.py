@@ -24,17 +24,20 @@ pytestmark = pytest.mark.skipif(bool(identity.unavailable()), reason=identity.un
 
 
 def _graph_with_rogue(tmp_path, n_inject: int, duration_s: float = 3.0, plant_params: dict | None = None,
-                      announce_as_inner: bool = False, stride: int = 1):
+                      announce_as_inner: bool = False, stride: int = 1, intra_process: bool = False):
     """The graph in one executor and a rogue on a context (a DDS participant) of its own. From the plant's start,
     at every ``stride``-th turn of the loop until ``n_inject`` of each are sent, the rogue publishes a surface_cmd
     (to the plant) and a state block (to the inner node) stamped with the plant's current step, with values that
-    would change the run. Returns (plant, inner, recorder, bag dir, messages sent per topic)."""
+    would change the run. With ``intra_process`` the graph's loop topics go within its process (f18_sil.ros.intra,
+    as ``launch --composed``): the rogue then has no reader until the plant's scan finds it and counts its messages.
+    Returns (plant, inner, recorder, bag dir, messages sent per topic)."""
     import rclpy
     from rclpy.experimental import EventsExecutor
     from rclpy.parameter import Parameter
 
     from f18_sil.ros import interfaces as itf
-    from f18_sil.ros.run import close_graph, graph_nodes
+    from f18_sil.ros.intra import IntraProcess
+    from f18_sil.ros.run import close_graph, graph_nodes, spin_graph_once
 
     scen = sc.load("paper-fc1-turn", [f"duration_s={duration_s}"] + SETTING)
     setup = prepare_run(scen, tmp_path, run_id="rogue")
@@ -53,20 +56,25 @@ def _graph_with_rogue(tmp_path, n_inject: int, duration_s: float = 3.0, plant_pa
             r_ready.publish(itf.TOPICS["ready"][0](data=json.dumps(identity.announcement("inner", rogue,
                                                                                          [r_surface]))))
         ex, nodes = EventsExecutor(context=ctx), {}
-        graph_nodes(setup.manifest, args, ctx, ex, nodes, plant_overrides=pp)
+        intra = IntraProcess() if intra_process else None
+        graph_nodes(setup.manifest, args, ctx, ex, nodes, plant_overrides=pp, intra=intra)
+        readers = 1 if intra_process else 2  # the plant's sentinel; over DDS the plant (inner) and the recorder
         rec = nodes["recorder"]
         plant, turn, t_end = nodes["plant"], 0, time.monotonic() + 180
         rows = np.zeros((2, len(itf.LABELS["state"])))
         while not (plant.end_state and rec.complete()) and time.monotonic() < t_end:
-            ex.spin_once(timeout_sec=0.05)
+            if intra is None:
+                ex.spin_once(timeout_sec=0.05)
+            else:
+                spin_graph_once(ex, intra, 0.05)
             turn += 1
             if not plant.started or plant.end_state or turn % stride:
                 continue
             k = plant.stepper.k  # the step whose commands the plant waits for
-            if sent["surface_cmd"] < n_inject and r_surface.get_subscription_count() >= 2:  # plant and recorder
+            if sent["surface_cmd"] < n_inject and r_surface.get_subscription_count() >= readers:
                 r_surface.publish(itf.surface_msg(k * plant.dt_ns, [0.3, -0.3, 0.3]))
                 sent["surface_cmd"] += 1
-            if sent["state"] < n_inject and k % 2 == 0 and r_state.get_subscription_count() >= 2:
+            if sent["state"] < n_inject and k % 2 == 0 and r_state.get_subscription_count() >= readers:
                 rows[:, 1] = k - 1, k
                 rows[:, 2] = 100.0  # V [m/s]: far from the run's own state
                 r_state.publish(itf.block_array("state", rows))
@@ -99,6 +107,24 @@ def test_rogue_commands_and_states_leave_the_run_unchanged_bit_for_bit(tmp_path)
     assert read_bag(bag).end_state == "COMPLETED"
 
 
+def test_composed_within_the_process_a_rogue_reaches_no_node_and_is_counted(tmp_path):
+    """Composed, loop topics within the process: the rogue's messages reach neither the plant, the inner node nor the
+    recorder (they have no DDS reader of those topics); the plant finds the rogue on the graph and counts what it
+    sends from then on."""
+    plant, inner, rec, bag, sent, scen = _graph_with_rogue(tmp_path, n_inject=40, duration_s=20.0,
+                                                           intra_process=True)
+    assert plant.end_state == "COMPLETED", plant.end_reason
+    assert sent["surface_cmd"] == 40 and sent["state"] >= 1
+    core = as_recorded(simulate(scen.config, "multirate"))
+    s = read_bag(bag).series
+    np.testing.assert_array_equal(s["x"], core.x)
+    np.testing.assert_array_equal(s["delta_rad"], core.delta_rad)
+    assert plant.refused_total == 0 and inner.refused_total == 0 and rec.refused == {}
+    summary = plant.foreign_summary()
+    (e_s,) = [e for e in summary["publishers"].values() if e["topic"] == "/f18/surface_cmd"]
+    assert e_s["node"] == "/f18/inner" and 1 <= e_s["messages"] <= 40  # the sentinel's reader is BEST_EFFORT
+
+
 def test_a_rogue_that_keeps_injecting_ends_the_run_aborted(tmp_path):
     plant, _, _, _, sent, _ = _graph_with_rogue(tmp_path, n_inject=400, plant_params={"max_foreign_messages": 50},
                                                 duration_s=10.0)
@@ -112,3 +138,11 @@ def test_a_rogue_announcing_one_of_our_roles_stops_the_run_from_starting(tmp_pat
     assert plant.end_state == "ABORTED" and not plant.started
     assert "refused to start" in plant.end_reason and "/f18/surface_cmd: two publishers announced as inner" \
         in plant.end_reason, plant.end_reason
+
+
+def test_composed_within_the_process_a_rogue_that_keeps_injecting_ends_the_run_aborted(tmp_path):
+    plant, _, _, _, sent, _ = _graph_with_rogue(tmp_path, n_inject=2000, plant_params={"max_foreign_messages": 50},
+                                                duration_s=60.0, intra_process=True)
+    assert plant.end_state == "ABORTED"
+    assert "max_foreign_messages = 50" in plant.end_reason and "/f18/" in plant.end_reason, plant.end_reason
+    assert sent["surface_cmd"] > 50

@@ -27,8 +27,10 @@ class F18Node(Node):
 
     role = ""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, intra: Any = None, **kwargs: Any) -> None:
         super().__init__(self.role, **kwargs)  # /f18/plant: the namespace says f18 already
+        # composed: the loop topics delivered within the process (f18_sil.ros.intra), None: over DDS
+        self.intra = intra
         try:
             rosparams.declare(self, self.role)
         except ParameterException as exc:  # a -p override outside the descriptor's range or of the wrong type
@@ -81,6 +83,8 @@ class F18Node(Node):
         if qos is not itf.LOCKSTEP_QOS:
             return pub
         self._outputs.append(pub)
+        if self.intra is not None and self.intra.carries(topic):
+            return self.intra.publisher(identity.full_topic(self, topic), itf.BlockingPublisher(pub))
         return itf.BlockingPublisher(pub)
 
     def _writers_matched(self) -> bool:
@@ -96,8 +100,13 @@ class F18Node(Node):
         return True
 
     def _sub(self, topic: str, cb):  # type: ignore[no-untyped-def]
-        """A loop input (raw bytes to ``cb``), passed on only from the publisher announced for it."""
+        """A loop input (raw bytes to ``cb``), passed on only from the publisher announced for it (within the
+        process, composed: from the process's own publisher)."""
         typ, qos, _, _, _ = itf.TOPICS[topic]
+        if self.intra is not None and self.intra.carries(topic):
+            intra_sub = self.intra.subscribe(identity.full_topic(self, topic), cb)
+            self._inputs.append(intra_sub)
+            return intra_sub
         sub = identity.VerifiedSubscription(self, typ, topic, cb, qos, self.announced, self._on_refused)
         self._inputs.append(sub)
         return sub

@@ -238,11 +238,15 @@ class PlantNode(F18Node):
                                      "messages": 0}
                 self.get_logger().warning(f"foreign publisher on {topic}: {self.foreign[gid]['node']} ({gid}), not "
                                           "announced in this run's ready handshake; its messages are refused")
-                inputs = {s.topic for s in self._inputs}  # those count what they refuse themselves
+                # the inputs read over DDS count what they refuse themselves (within the process, composed, the
+                # inputs never see a foreign message: the sentinel counts them)
+                inputs = {s.topic for s in self._inputs if isinstance(s, identity.VerifiedSubscription)}
                 if topic not in self._sentinels and topic not in inputs and not identity.unavailable():
                     typ = itf.TOPICS[topic if topic == "/clock" else
                                      topic[len(self.get_namespace().rstrip("/")) + 1:]][0]
                     self._sentinels[topic] = identity.GidReader(self, typ, topic, itf.SENTINEL_QOS)
+                    if self.intra is not None:  # composed: our own publishers leave it to the foreign one
+                        self.intra.own_dds_reader(topic)
         for topic, reader in self._sentinels.items():
             own = self.announced.gids.get(topic)
             for gid, _ in reader.take():
