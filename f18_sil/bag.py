@@ -422,6 +422,34 @@ def _wire_codecs(s: Scan, namespace: str) -> dict[int, Any]:
     return out
 
 
+def _decoded_by_channel(s: Scan, codecs: dict[int, Any], learnt: dict[int, int]) -> dict[int, Iterator[Any]]:
+    """Each codec channel's messages decoded at once (``decode_many``: what ``decode`` gives each, in file order).
+    A block channel first learns the row counts its message sizes imply (as many as the one-by-one reading would
+    learn from mcap_ros2's decode: WIRE_MAX_LEARNT of at most WIRE_MAX_LEARNT_ROWS rows); a layout learnt from a
+    size alone still checks every byte before its rows, so a message it does not fit is decoded by mcap_ros2."""
+    data: dict[int, list[bytes]] = {cid: [] for cid in codecs}
+    for m in s.messages:
+        if m.channel_id in data:
+            data[m.channel_id].append(m.data)
+    out: dict[int, Iterator[Any]] = {}
+    for cid, raws in data.items():
+        codec = codecs[cid]
+        if not raws or not hasattr(codec, "decode_many"):
+            continue
+        if hasattr(codec, "learn") and not codec.labelled:
+            if codec.prefix_bytes() is None:
+                codec.learn(1)
+            prefix, row_bytes = codec.prefix_bytes(), 8 * codec.m
+            for size in sorted({len(r) for r in raws}):
+                n, rest = divmod(size - prefix, row_bytes)
+                if (not rest and 0 < n <= WIRE_MAX_LEARNT_ROWS and n not in codec._by_rows
+                        and learnt.get(cid, 0) < WIRE_MAX_LEARNT):
+                    learnt[cid] = learnt.get(cid, 0) + 1
+                    codec.learn(n)
+        out[cid] = iter(codec.decode_many(raws))
+    return out
+
+
 def decoded_messages(s: Scan, codecs: dict[int, Any] | None = None) -> Iterator[tuple[Any, Any, Any, Any]]:
     """(channel, message, decoded, read) for the intact messages of a scan, in file order: ``read``, what the
     channel's codec of ``codecs`` (:func:`_wire_codecs`) read, with ``decoded`` None; or ``read`` None and
@@ -432,10 +460,11 @@ def decoded_messages(s: Scan, codecs: dict[int, Any] | None = None) -> Iterator[
     decoders: dict[int, Any] = {}
     codecs = codecs or {}
     learnt: dict[int, int] = {}
+    batch = _decoded_by_channel(s, codecs, learnt)
     for m in s.messages:
         codec = codecs.get(m.channel_id)
         if codec is not None:
-            got = codec.decode(m.data)
+            got = next(batch[m.channel_id]) if m.channel_id in batch else codec.decode(m.data)
             if got is not None:
                 yield s.channels[m.channel_id], m, None, got
                 continue

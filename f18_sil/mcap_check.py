@@ -43,6 +43,7 @@ _DATA_OPS = {Opcode.HEADER, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.CHUNK, Opcode.
 _SUMMARY_OPS = {Opcode.SCHEMA, Opcode.CHANNEL, Opcode.STATISTICS, Opcode.CHUNK_INDEX, Opcode.ATTACHMENT_INDEX,
                 Opcode.METADATA_INDEX, Opcode.SUMMARY_OFFSET}
 _CHUNK_OPS = {Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE}
+_MESSAGE_OP = int(Opcode.MESSAGE)
 _READERS: dict[int, Any] = {
     Opcode.HEADER: R.Header.read, Opcode.SCHEMA: R.Schema.read, Opcode.CHANNEL: R.Channel.read,
     Opcode.CHUNK: R.Chunk.read, Opcode.MESSAGE_INDEX: R.MessageIndex.read, Opcode.METADATA: R.Metadata.read,
@@ -51,6 +52,16 @@ _READERS: dict[int, Any] = {
     Opcode.METADATA_INDEX: R.MetadataIndex.read, Opcode.SUMMARY_OFFSET: R.SummaryOffset.read,
     Opcode.FOOTER: R.Footer.read,
 }
+
+
+class Message:
+    """A message record: the fields of mcap's ``records.Message``, in a slotted class (a bag has a hundred thousand)."""
+
+    __slots__ = ("channel_id", "sequence", "log_time", "publish_time", "data")
+
+    def __init__(self, channel_id: int, sequence: int, log_time: int, publish_time: int, data: bytes) -> None:
+        self.channel_id, self.sequence, self.log_time, self.publish_time, self.data = (channel_id, sequence, log_time,
+                                                                                        publish_time, data)
 
 
 class Stop(Exception):
@@ -142,40 +153,39 @@ def _chunk_records(out: McapScan, chunk: Any, offset: int) -> None:
     where = f"chunk at byte {offset}"
     data = _decompress(chunk, where)
     pos, n = 0, len(data)
-    got: list[Any] = []
+    messages: list[Message] = []
+    others: list[Any] = []  # schemas and channels, in their order
+    head, message_head, append = _HEAD.unpack_from, _MESSAGE.unpack_from, messages.append
+    fixed, least, message_op = 9 + _MESSAGE.size, _MESSAGE.size, _MESSAGE_OP
     while pos < n:
         if n - pos < 9:
             raise Stop("corrupt", f"{where}: {n - pos} stray bytes at its end")
-        op, length = _HEAD.unpack_from(data, pos)
-        if op not in _CHUNK_OPS:
-            raise Stop("corrupt", f"{where}: opcode {op:#04x} inside a chunk (allowed: schema, channel, message)")
+        op, length = head(data, pos)
         if length > n - pos - 9:
             raise Stop("corrupt", f"{where}: a record of {length} bytes that does not fit the chunk")
-        if op == Opcode.MESSAGE:  # the bulk of a bag: its fixed fields read directly, not through a stream
-            if length < _MESSAGE.size:
+        if op == message_op:  # the bulk of a bag: its fixed fields read directly, not through a stream
+            if length < least:
                 raise Stop("corrupt", f"{where}, record at {pos}: a message of {length} bytes")
-            cid, seq, log_time, pub_time = _MESSAGE.unpack_from(data, pos + 9)
-            rec = R.Message(channel_id=cid, sequence=seq, log_time=log_time, publish_time=pub_time,
-                            data=data[pos + 9 + _MESSAGE.size:pos + 9 + length])
+            append(Message(*message_head(data, pos + 9), data[pos + fixed:pos + 9 + length]))
+        elif op not in _CHUNK_OPS:
+            raise Stop("corrupt", f"{where}: opcode {op:#04x} inside a chunk (allowed: schema, channel, message)")
         else:
-            rec = _parse(op, data[pos + 9:pos + 9 + length], f"{where}, record at {pos}")
+            others.append(_parse(op, data[pos + 9:pos + 9 + length], f"{where}, record at {pos}"))
         pos += 9 + length
-        got.append(rec)
     # apply only once the whole chunk is valid: a damaged chunk contributes nothing
-    declared = {r.id for r in got if isinstance(r, R.Channel)}  # in this chunk, before or after its messages
-    for rec in got:
-        if isinstance(rec, R.Message):
-            if rec.channel_id not in out.channels and rec.channel_id not in declared:
-                raise Stop("corrupt", f"{where}: a message on channel {rec.channel_id}, which was never declared")
-            if not chunk.message_start_time <= rec.log_time <= chunk.message_end_time:
-                raise Stop("corrupt", f"{where}: a message at {rec.log_time} ns outside the chunk's range")
-    for rec in got:
+    known = out.channels.keys() | {r.id for r in others if isinstance(r, R.Channel)}  # before or after its messages
+    lo, hi = chunk.message_start_time, chunk.message_end_time
+    for rec in messages:
+        if rec.channel_id not in known:
+            raise Stop("corrupt", f"{where}: a message on channel {rec.channel_id}, which was never declared")
+        if not lo <= rec.log_time <= hi:
+            raise Stop("corrupt", f"{where}: a message at {rec.log_time} ns outside the chunk's range")
+    for rec in others:
         if isinstance(rec, R.Schema):
             out.schemas[rec.id] = rec
-        elif isinstance(rec, R.Channel):
-            out.channels[rec.id] = rec
         else:
-            out.messages.append(rec)
+            out.channels[rec.id] = rec
+    out.messages.extend(messages)
 
 
 def _read_exact(f: Any, n: int) -> bytes:

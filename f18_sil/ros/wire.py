@@ -61,13 +61,17 @@ def _quiet_stderr() -> Iterator[None]:
         os.close(saved)
 
 
-def significant(cdr: bytes, typ: type, first: int = 0, last: int | None = None) -> tuple[int, list[tuple[int, int]]]:
-    """(content length, spans [start, end) of the bytes in [first, last) the deserialized message depends on)."""
+def significant(cdr: bytes, typ: type, first: int = 0, last: int | None = None,
+                known: tuple[tuple[int, int], ...] = ()) -> tuple[int, list[tuple[int, int]]]:
+    """(content length, spans [start, end) of the bytes in [first, last) the deserialized message depends on).
+    ``known``: spans known to matter (the slots of distinct probe values: any change of their bytes is another
+    number), not tested one byte at a time."""
     with _quiet_stderr():
-        return _significant(cdr, typ, first, last)
+        return _significant(cdr, typ, first, last, known)
 
 
-def _significant(cdr: bytes, typ: type, first: int, last: int | None) -> tuple[int, list[tuple[int, int]]]:
+def _significant(cdr: bytes, typ: type, first: int, last: int | None,
+                 known: tuple[tuple[int, int], ...] = ()) -> tuple[int, list[tuple[int, int]]]:
     msg = deserialize_message(cdr, typ)
     end = len(cdr)
     while end > 4 and _deserializes_to(cdr[:end - 1], typ, msg):
@@ -75,6 +79,9 @@ def _significant(cdr: bytes, typ: type, first: int, last: int | None) -> tuple[i
     last = end if last is None else min(last, end)
     keep = []
     for i in range(first, last):
+        if any(a <= i < b for a, b in known):
+            keep.append(True)
+            continue
         flipped = cdr[:i] + bytes([cdr[i] ^ 0xA5]) + cdr[i + 1:end]
         keep.append(not _deserializes_to(flipped, typ, msg))
     spans: list[tuple[int, int]] = []
@@ -101,7 +108,11 @@ class StampedWire:
     (rosgraph_msgs/Clock: the stamp alone) and ``odom`` (nav_msgs/Odometry: pose, orientation and twist, 13 values;
     frames and the zero covariances fixed)."""
 
-    def __init__(self, make, typ: type, name: str, n_values: int = 3) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, make, typ: type, name: str, n_values: int = 3,  # type: ignore[no-untyped-def]
+                 fixed_floats=None) -> None:
+        """``fixed_floats(values)``: for a message whose template has fixed float64 fields (zero covariances), one
+        of the same layout with every float64 field set from ``values`` (distinct): their slots matter and are not
+        probed one byte at a time."""
         probe = tuple((i + 1) * 1.0e-3 * math.pi + 1.0e-7 * math.e * i * i for i in range(n_values))
         t = serialize_message(make(123_456_789_012, probe))
         offsets = [t.find(struct.pack("<d", v)) for v in probe]
@@ -110,7 +121,14 @@ class StampedWire:
             raise RuntimeError(f"{name}: cannot locate the stamp and values in the CDR template")
         # ``end``: the content's length, which is what a typed publish puts on the wire and what encode writes
         # (rclpy's serialize_message may append more, and readers such as rosbags refuse a longer message)
-        self.end, spans = significant(t, typ)
+        known = [(o, o + 8) for o in offsets]
+        if fixed_floats is not None:
+            floats = tuple(2.0 + i * 1.0e-3 * math.pi for i in range(256))
+            f = serialize_message(fixed_floats(floats))
+            if len(f) != len(t):
+                raise RuntimeError(f"{name}: the float probe's layout is not the template's")
+            known += [(o, o + 8) for o in (f.find(struct.pack("<d", v)) for v in floats) if o >= 12]
+        self.end, spans = significant(t, typ, known=tuple(known))
         if self.end % 4:
             raise RuntimeError(f"{name}: a content of {self.end} bytes would need CDR end padding")
         self.offsets = offsets
@@ -158,6 +176,26 @@ class StampedWire:
                     return None
         return u[1] * 1_000_000_000 + u[2], tuple(u[a] for a in self._value_index)
 
+    def decode_many(self, raws: list[bytes]) -> list[tuple[int, tuple[float, ...]] | None]:
+        """:meth:`decode` of each of ``raws``, the same values (and None for the same messages), read as one array:
+        a bag's thousands of messages of a topic at the cost of a few array operations."""
+        out: list[tuple[int, tuple[float, ...]] | None] = [None] * len(raws)
+        idx = [i for i, r in enumerate(raws) if len(r) == self.end]
+        if not idx or not _LITTLE:
+            return [self.decode(r) for r in raws] if not _LITTLE else out
+        a = np.frombuffer(b"".join([raws[i] for i in idx]), dtype=np.uint8).reshape(len(idx), self.end)
+        ok = np.ones(len(idx), dtype=bool)
+        for (s, e), b in zip(self.fixed, self.fixed_bytes):
+            ok &= (a[:, s:e] == np.frombuffer(b, dtype=np.uint8)).all(axis=1)
+        t_ns = (np.ascontiguousarray(a[:, 4:8]).view("<i4")[:, 0].astype(np.int64) * 1_000_000_000
+                + np.ascontiguousarray(a[:, 8:12]).view("<u4")[:, 0])
+        values = [np.ascontiguousarray(a[:, o:o + 8]).view("<f8")[:, 0].tolist() for o in self.offsets]
+        rows = list(zip(*values)) if values else [()] * len(idx)
+        for j, (i, t, good) in enumerate(zip(idx, t_ns.tolist(), ok.tolist())):
+            if good:
+                out[i] = (t, rows[j])
+        return out
+
 
 def SurfaceWire() -> StampedWire:  # noqa: N802 - a codec, named as one
     return StampedWire(itf.surface_msg, JointState, "surface_cmd")
@@ -173,7 +211,8 @@ def ClockWire() -> StampedWire:  # noqa: N802
 
 def OdometryWire() -> StampedWire:  # noqa: N802
     """The 13 values of :func:`f18_sil.core.odometry.odometry_si`, in that order."""
-    return StampedWire(itf.odometry_from_values, Odometry, "odom", n_values=13)
+    return StampedWire(itf.odometry_from_values, Odometry, "odom", n_values=13,
+                       fixed_floats=lambda v: itf.odometry_from_values(123_456_789_012, v[:85]))
 
 
 def NavOdometryWire() -> StampedWire:  # noqa: N802
@@ -183,7 +222,14 @@ def NavOdometryWire() -> StampedWire:  # noqa: N802
 
 def ImuWire() -> StampedWire:  # noqa: N802
     """The 10 values of :func:`f18_sil.ros.interfaces.imu_from_values`, in that order."""
-    return StampedWire(itf.imu_from_values, Imu, "imu", n_values=10)
+    return StampedWire(itf.imu_from_values, Imu, "imu", n_values=10, fixed_floats=_imu_floats)
+
+
+def _imu_floats(v):  # type: ignore[no-untyped-def]
+    m = itf.imu_from_values(123_456_789_012, v[:10])
+    m.orientation_covariance, m.angular_velocity_covariance, m.linear_acceleration_covariance = (
+        [float(c) for c in v[10:19]], [float(c) for c in v[19:28]], [float(c) for c in v[28:37]])
+    return m
 
 
 def TrackingErrorWire() -> StampedWire:  # noqa: N802
@@ -271,6 +317,38 @@ class BlockWire:
                 if raw[s:e] != b:
                     return None
         return np.frombuffer(raw, dtype=np.float64, offset=len(prefix)).reshape(n, self.m)
+
+    def prefix_bytes(self) -> int | None:
+        """The length of what comes before the rows in the layouts learnt (the same for every row count), or None
+        before the first."""
+        for n, (prefix, _, _) in self._by_rows.items():
+            return len(prefix)
+        return None
+
+    def decode_many(self, raws: list[bytes]) -> list[np.ndarray | None]:
+        """:meth:`decode` of each of ``raws`` (the same rows, None for the same messages), read as one array per row
+        count."""
+        out: list[np.ndarray | None] = [None] * len(raws)
+        if not _LITTLE:
+            return out
+        by_size: dict[int, list[int]] = {}
+        for i, r in enumerate(raws):
+            by_size.setdefault(len(r), []).append(i)
+        for size, idx in by_size.items():
+            n = self._rows_by_size.get(size)
+            if n is None:
+                continue
+            prefix, spans, fixed = self._by_rows[n]
+            a = np.frombuffer(b"".join([raws[i] for i in idx]), dtype=np.uint8).reshape(len(idx), size)
+            ok = np.ones(len(idx), dtype=bool)
+            for (s, e), b in zip(spans, fixed):
+                ok &= (a[:, s:e] == np.frombuffer(b, dtype=np.uint8)).all(axis=1)
+            rows = np.ascontiguousarray(a[:, len(prefix):]).view(np.float64).reshape(len(idx), n, self.m)
+            rows.flags.writeable = False
+            for j, (i, good) in enumerate(zip(idx, ok.tolist())):
+                if good:
+                    out[i] = rows[j]
+        return out
 
     def read(self, raw: bytes) -> np.ndarray:
         """The rows of any block on the topic: :meth:`decode`, else rclpy's deserializer (then blocks of that
