@@ -186,3 +186,40 @@ def test_odometry_values_make_the_odom_message():
              (math.cos(-0.1), math.sin(-0.1), 0, 0))
     np.testing.assert_allclose((q.w, q.x, q.y, q.z), w, atol=1e-15)
     assert (msg.twist.twist.angular.x, msg.twist.twist.linear.x, msg.pose.pose.position.z) == (x[9], 500.0, x[2])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.sampled_from(["surface", "omega", "imu", "state"]), st.data())
+def test_decoding_many_at_once_gives_what_decoding_each_gives(kind, data):
+    """A bag's channel decoded as one array (``decode_many``): for valid messages, corrupted ones (bytes flipped,
+    some in padding, some in fixed fields), shortened and lengthened ones and other row counts, exactly the list of
+    ``decode``'s results (the same values, None for the same messages)."""
+    from f18_sil.ros.wire import ImuWire
+
+    imu = ImuWire()
+    wire = {"surface": SURFACE, "omega": OMEGA, "imu": imu, "state": STATE}[kind]
+    raws = []
+    for j in range(data.draw(st.integers(min_value=1, max_value=12))):
+        t_ns = data.draw(stamps)
+        if kind == "state":
+            n = data.draw(st.integers(min_value=1, max_value=4))  # 4 rows: a layout not learnt
+            raw = bytearray(STATE.encode(np.arange(n * 18, dtype=float).reshape(n, 18) * (j + 1.5)))
+        else:
+            values = data.draw(st.tuples(*[finite] * (10 if kind == "imu" else 3)))
+            raw = bytearray(wire.encode(t_ns, values))
+        for _ in range(data.draw(st.integers(min_value=0, max_value=2))):
+            i = data.draw(st.integers(min_value=0, max_value=len(raw) - 1))
+            raw[i] ^= data.draw(st.integers(min_value=1, max_value=255))
+        cut = data.draw(st.sampled_from([0, 0, 0, -4, 4]))
+        raw = raw[:cut] if cut < 0 else raw + bytes(cut)
+        raws.append(bytes(raw))
+    one_by_one = [wire.decode(r) for r in raws]
+    at_once = wire.decode_many(raws)
+    assert len(at_once) == len(raws)
+    for a, b in zip(at_once, one_by_one):
+        if b is None or a is None:
+            assert a is None and b is None
+        elif kind == "state":
+            assert a.tobytes() == b.tobytes() and a.shape == b.shape
+        else:
+            assert a[0] == b[0] and np.array(a[1]).tobytes() == np.array(b[1]).tobytes()  # nan bits too
