@@ -139,10 +139,12 @@ class RecorderNode(Node):
             from f18_sil.ros.liveview import FoxgloveView
 
             self.view = FoxgloveView(int(manifest["foxglove_port"]), topics=self.topic_types)
-        self._drain_timer = self.create_timer(self.DRAIN_S, self.drain,
+        # composed, within the process, only the events come over DDS: emptied less often
+        self._drain_timer = self.create_timer(self.DRAIN_S if intra is None else self.EVENTS_DRAIN_S, self.drain,
                                               clock=RclClock(clock_type=ClockType.STEADY_TIME))
 
     DRAIN_S = 0.002
+    EVENTS_DRAIN_S = 0.02
 
     def drain(self) -> None:
         """Record what has arrived on every topic: a message of a publisher announced for its topic (or any, outside

@@ -156,7 +156,8 @@ class PlantNode(F18Node):
         if self._t_ready is None:
             self._t_ready = time.monotonic()
             self._learn_output_codecs()  # within the settle
-        return time.monotonic() - self._t_ready >= self.SETTLE_S
+        # composed, within the process (f18_sil.ros.intra): the loop's readers need no DDS match, and no settle
+        return self.intra is not None or time.monotonic() - self._t_ready >= self.SETTLE_S
 
     def finish_stopped(self) -> None:
         """SIGINT/SIGTERM to this process mid-run: ABORTED on the record, with the launcher's reason."""
