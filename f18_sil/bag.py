@@ -25,6 +25,7 @@ import os
 import re
 import stat
 import sys
+import threading
 from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -416,10 +417,39 @@ def _wire_codecs(s: Scan, namespace: str) -> dict[int, Any]:
         # WIRE_COLUMNS says (SI)
         if rel in ("state", "reference") and list(itf.LABELS[rel]) != [n for n, _ in WIRE_COLUMNS[rel]]:
             continue
-        codec = wire.topic_codec(rel)
+        codec = _topic_codec(wire, rel)
         if codec is not None:
             out[i] = codec
     return out
+
+
+#: topic -> its StampedWire codec, built once per process (its layout is fixed once learnt; a block's codec learns
+#: row counts from each bag and is built for each read)
+_STAMPED_CODECS: dict[str, Any] = {}
+_CODECS_LOCK = threading.Lock()
+
+
+def _topic_codec(wire: Any, rel: str) -> Any:
+    with _CODECS_LOCK:
+        codec = _STAMPED_CODECS.get(rel)
+        if codec is None:
+            codec = wire.topic_codec(rel)
+            if isinstance(codec, wire.StampedWire):
+                _STAMPED_CODECS[rel] = codec
+        return codec
+
+
+def warm_readers() -> None:
+    """What :func:`read_bag` imports and the codecs it builds, done ahead of it (``f18-sil launch`` does this while
+    its run goes on). Without rclpy, only mcap_ros2's decoder."""
+    from mcap_ros2.decoder import DecoderFactory  # noqa: F401 - imported for the read to come
+
+    try:
+        from f18_sil.ros import wire
+    except ImportError:
+        return
+    for rel in wire.STAMPED_TOPICS:
+        _topic_codec(wire, rel)
 
 
 def _decoded_by_channel(s: Scan, codecs: dict[int, Any], learnt: dict[int, int]) -> dict[int, Iterator[Any]]:

@@ -530,6 +530,9 @@ def graph_rows(duration_s: float, n_round_trips: int, work: Path, max_steal_pct:
     rows = []
     for label, extra, bound_where in (("graph lockstep, multi-process", [], "two processes"),
                                       ("graph lockstep, composed", ["--composed"], "one process"),
+                                      # the composed nodes over DDS, as between processes (before f18_sil.ros.intra)
+                                      ("graph lockstep, composed over DDS", ["--composed", "--composed-over-dds"],
+                                       "one process"),
                                       ("graph lockstep, multi-process, zstd", ["--compression", "zstd"],
                                        "two processes"),
                                       ("graph lockstep, outer+inner in one process", ["--group", "outer,inner"],
@@ -587,8 +590,9 @@ def graph_rows(duration_s: float, n_round_trips: int, work: Path, max_steal_pct:
             row.update({"bound": f"round trip, {bound_where}, events", "bound_round_trip_us_before": bounds[0],
                         "bound_round_trip_us_after": bounds[1], "bound_round_trip_us": bound_us,
                         "ratio_to_bound": st["wall_s"] / (trips * bound_us * 1e-6)})
-            row["target"] = (">= 25x real time; whole >= 10x, <= 1.5x the floor" if "composed" in label
-                             else ">= 5x real time whole, <= 1.5x bound")
+            row["target"] = (">= 25x real time; whole >= 10x, <= 1.5x the floor" if label == "graph lockstep, composed"
+                             else "(for comparison: the composed graph before its loop went within the process)"
+                             if "over DDS" in label else ">= 5x real time whole, <= 1.5x bound")
         if "real time" in label:
             inner = st.get("inner", {})
             outer = st.get("outer", {})

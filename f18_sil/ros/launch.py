@@ -711,7 +711,8 @@ def cmd_launch(args: Any) -> int:
                 t0 = time.perf_counter()
                 # in lockstep only: a run in real time must not share its cores with an import
                 bar = RunProgress(setup, getattr(args, "quiet", False),
-                                  on_start=None if args.no_plots or args.real_time else _import_plots_meanwhile)
+                                  on_start=None if args.real_time else functools.partial(
+                                      _import_meanwhile, not args.no_plots))
                 try:
                     if args.composed:
                         ending = _run_composed_process(setup, domain, args, rt_priority, intr, bar)
@@ -727,25 +728,29 @@ def cmd_launch(args: Any) -> int:
         return _report(setup, ending, wall, args, scen)
 
 
-def _import_plots_meanwhile() -> None:
-    """matplotlib's import (about 0.4 s of CPU) in a thread while a lockstep run starts and goes on, from the
-    plant's first report on (set up: the handshake's settle that follows leaves the cores idle; before, the node
-    processes' start-up has every core); the figures' own import then finds it done or waits for it. A failure
-    here is left to that import to report."""
+def _import_meanwhile(plots: bool) -> None:
+    """What the report after the run needs, prepared in a thread while a lockstep run starts and goes on, from the
+    plant's first report on (set up: the handshake that follows leaves the cores idle; before, the node processes'
+    start-up has every core): the bag reader's imports and its codecs (:func:`f18_sil.bag.warm_readers`, about
+    0.5 s of CPU) and, with figures, matplotlib's import (about 0.4 s); the report waits for the thread. A failure
+    here is left to the report's own import to raise."""
     import importlib
     import threading
 
     def load() -> None:
         with contextlib.suppress(Exception):
-            importlib.import_module("f18_sil.plots")
+            importlib.import_module("f18_sil.bag").warm_readers()
+        if plots:
+            with contextlib.suppress(Exception):
+                importlib.import_module("f18_sil.plots")
 
-    thread = threading.Thread(target=load, name="import-plots", daemon=True)
+    thread = threading.Thread(target=load, name="import-report", daemon=True)
     thread.start()
     _IMPORTING.append(thread)
 
 
-#: the import threads started by :func:`_import_plots_meanwhile`, joined before the figures (which draw their second
-#: page in a forked process: only a process with no other thread forks)
+#: the threads started by :func:`_import_meanwhile`, joined before the bag is read (and so before the figures, which
+#: draw their second page in a forked process: only a process with no other thread forks)
 _IMPORTING: list[Any] = []
 
 
@@ -774,6 +779,8 @@ def _report(setup: RunSetup, ending: Ending, wall: float, args: Any, scen: sc.Sc
         _write_final(setup, status, None, None, False, scen.name)
         return 2
     contents, metrics, unreadable = None, None, ""
+    while _IMPORTING:
+        _IMPORTING.pop().join()
     try:
         contents = read_bag(setup.bag_dir)
         metrics = bag_metrics(contents)

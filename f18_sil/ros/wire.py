@@ -365,6 +365,7 @@ class BlockWire:
 _STAMPED = {"surface_cmd": SurfaceWire, "omega_v_cmd": OmegaWire, "/clock": ClockWire, "odom": OdometryWire,
             "nav/odom": NavOdometryWire, "imu": ImuWire, "tracking_error": TrackingErrorWire}
 _BLOCKS = {"state": False, "reference": False, "outer_state": True, "thrust_rate_cmd": True}  # topic: labelled
+STAMPED_TOPICS = tuple(_STAMPED)
 
 
 def topic_codec(topic: str) -> StampedWire | BlockWire | None:

@@ -355,3 +355,23 @@ def test_special_files_named_like_bags_are_refused_at_once(tmp_path):
     cmd = [sys.executable, "-m", "f18_sil.cli", "metrics", str(folder / "c.mcap")]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+def test_readers_warmed_ahead_share_the_stamped_codecs_and_read_the_same(bag):
+    """``warm_readers`` (the launcher calls it while its run goes on) builds each stamped topic's codec once; a read
+    after it uses those very codecs, a block topic a new one (it learns from the bag), and reads what it read."""
+    from f18_sil.ros import wire
+
+    bagmod.warm_readers()
+    assert set(bagmod._STAMPED_CODECS) == set(wire.STAMPED_TOPICS)
+    s = scan(bag["path"])
+    with mock.patch.object(bagmod, "WIRE_MIN_MESSAGES", 1):
+        codecs = bagmod._wire_codecs(s, "/f18")
+        again = bagmod._wire_codecs(s, "/f18")
+        contents = read_bag(bag["path"])
+    by_topic = {s.channels[i].topic: c for i, c in codecs.items()}
+    assert by_topic["/f18/surface_cmd"] is bagmod._STAMPED_CODECS["surface_cmd"]
+    assert {s.channels[i].topic: c for i, c in again.items()}["/f18/surface_cmd"] is by_topic["/f18/surface_cmd"]
+    assert {s.channels[i].topic: c for i, c in again.items()}["/f18/state"] is not by_topic["/f18/state"]
+    for k in bag["contents"].series:
+        np.testing.assert_array_equal(contents.series[k], bag["contents"].series[k], err_msg=k)
