@@ -477,6 +477,16 @@ def command_rows(work: Path) -> list[dict]:
         rows.append({"stage": f"command: {label} (one process per node, recorded)", "rc": r.returncode,
                      "wall_s": wall, "graph_run_s_as_printed": float(m.group(1)) if m else None,
                      "target": "<= 3 s outside the loop"})
+    for label, extra, target in (("f18-sil launch --composed --no-plots", ["--composed"], ">= 10x whole (<= 8 s)"),
+                                 ("f18-sil launch --no-plots", [], ">= 5x whole (<= 16 s)")):
+        bag_dir = work / f"launch{len(rows)}"
+        wall, r = _whole([sys.executable, "-m", "f18_sil.cli", "launch", CASE, "--no-plots", "--bag-dir", str(bag_dir),
+                          "--quiet"] + extra, work)
+        m = re.search(r"loop timing: [0-9.]+ s simulated in ([0-9.]+) s wall", r.stdout)
+        layout = "one process" if extra else "one process per node"
+        rows.append({"stage": f"command: {label} ({CASE}, 80 s, {layout}, recorded)", "rc": r.returncode,
+                     "wall_s": wall, "real_time_factor": 80.0 / wall,
+                     "loop_s_as_printed": float(m.group(1)) if m else None, "target": target})
     sys.path.insert(0, str(ROOT / "scripts"))
     from launch_phases import trace_launch
 
