@@ -293,6 +293,45 @@ print("RTT_US", (time.perf_counter() - t0) / n * 1e6, seen[0], flush=True)
 '''
 
 
+INTRA_SKELETON = r'''
+import sys, time, rclpy
+from rclpy.node import Node
+from rclpy.experimental import EventsExecutor
+from rclpy.serialization import serialize_message
+from std_msgs.msg import Float64MultiArray
+from f18_sil.ros import interfaces as itf
+from f18_sil.ros.intra import IntraProcess
+from f18_sil.ros.run import spin_graph_once
+n, n_readers = int(sys.argv[1]), int(sys.argv[2])
+rclpy.init()
+ex, bus = EventsExecutor(), IntraProcess()
+m = Float64MultiArray(); m.data = [0.0] * 36
+raw = serialize_message(m)
+a, b = Node("plant"), Node("inner")
+ex.add_node(a); ex.add_node(b)
+pa = bus.publisher("/state", itf.BlockingPublisher(a.create_publisher(Float64MultiArray, "state", itf.LOCKSTEP_QOS)))
+pb = bus.publisher("/surface", itf.BlockingPublisher(b.create_publisher(Float64MultiArray, "surface",
+                                                                          itf.LOCKSTEP_QOS)))
+got, seen = [0], [0]
+def on_pong(r):
+    got[0] += 1
+    if got[0] < n:
+        pa.publish(raw)
+bus.subscribe("/state", lambda r: pb.publish(raw))
+bus.subscribe("/surface", on_pong)
+def record(r):
+    seen[0] += 1
+for _ in range(n_readers):
+    bus.subscribe("/state", record); bus.subscribe("/surface", record)
+for _ in range(20): ex.spin_once(timeout_sec=0.01)
+t0 = time.perf_counter()
+pa.publish(raw)
+while got[0] < n:
+    spin_graph_once(ex, bus, 0.05)
+print("RTT_US", (time.perf_counter() - t0) / n * 1e6, seen[0], flush=True)
+'''
+
+
 def skeleton_rows(n: int, domain: int) -> list[dict]:
     """The floor of any graph on rclpy with this protocol: the two messages of an inner step as raw bytes, spun as
     the graph spins (a poll period per call), with and without a recorder node reading both, and no work at all."""
@@ -305,6 +344,12 @@ def skeleton_rows(n: int, domain: int) -> list[dict]:
                              text=True, timeout=120).stdout
         m = re.search(r"RTT_US ([0-9.]+)", out)
         rows.append({"stage": f"floor: protocol skeleton, one process, raw, {readers} recorder",
+                     "round_trip_us": float(m.group(1)) if m else float("nan"), "n": n})
+    for readers in (0, 1):  # the same within the process (f18_sil.ros.intra: launch --composed), spun as it spins
+        out = subprocess.run([sys.executable, "-c", INTRA_SKELETON, str(n), str(readers)], env=env,
+                             capture_output=True, text=True, timeout=120).stdout
+        m = re.search(r"RTT_US ([0-9.]+)", out)
+        rows.append({"stage": f"floor: protocol skeleton, within the process, {readers} recorder",
                      "round_trip_us": float(m.group(1)) if m else float("nan"), "n": n})
     return rows
 
