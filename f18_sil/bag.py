@@ -452,7 +452,7 @@ def warm_readers() -> None:
         _topic_codec(wire, rel)
 
 
-def _decoded_by_channel(s: Scan, codecs: dict[int, Any], learnt: dict[int, int]) -> dict[int, Iterator[Any]]:
+def _decoded_by_channel(s: Scan, codecs: dict[int, Any], learnt: dict[int, int]) -> dict[int, list[Any]]:
     """Each codec channel's messages decoded at once (``decode_many``: what ``decode`` gives each, in file order).
     A block channel first learns the row counts its message sizes imply (as many as the one-by-one reading would
     learn from mcap_ros2's decode: WIRE_MAX_LEARNT of at most WIRE_MAX_LEARNT_ROWS rows); a layout learnt from a
@@ -461,7 +461,7 @@ def _decoded_by_channel(s: Scan, codecs: dict[int, Any], learnt: dict[int, int])
     for m in s.messages:
         if m.channel_id in data:
             data[m.channel_id].append(m.data)
-    out: dict[int, Iterator[Any]] = {}
+    out: dict[int, list[Any]] = {}
     for cid, raws in data.items():
         codec = codecs[cid]
         if not raws or not hasattr(codec, "decode_many"):
@@ -476,25 +476,30 @@ def _decoded_by_channel(s: Scan, codecs: dict[int, Any], learnt: dict[int, int])
                         and learnt.get(cid, 0) < WIRE_MAX_LEARNT):
                     learnt[cid] = learnt.get(cid, 0) + 1
                     codec.learn(n)
-        out[cid] = iter(codec.decode_many(raws))
+        out[cid] = codec.decode_many(raws)
     return out
 
 
-def decoded_messages(s: Scan, codecs: dict[int, Any] | None = None) -> Iterator[tuple[Any, Any, Any, Any]]:
+def decoded_messages(s: Scan, codecs: dict[int, Any] | None = None, batch: dict[int, list[Any]] | None = None,
+                     learnt: dict[int, int] | None = None,
+                     skip: frozenset[int] = frozenset()) -> Iterator[tuple[Any, Any, Any, Any]]:
     """(channel, message, decoded, read) for the intact messages of a scan, in file order: ``read``, what the
     channel's codec of ``codecs`` (:func:`_wire_codecs`) read, with ``decoded`` None; or ``read`` None and
-    ``decoded`` mcap_ros2's message. A payload that does not decode is a BagError (CORRUPT)."""
+    ``decoded`` mcap_ros2's message. A payload that does not decode is a BagError (CORRUPT). ``batch``: the codec
+    channels already decoded (:func:`_decoded_by_channel`, with its ``learnt``); ``skip``: channels left out."""
     from mcap_ros2.decoder import DecoderFactory
 
     factory = DecoderFactory()
     decoders: dict[int, Any] = {}
     codecs = codecs or {}
-    learnt: dict[int, int] = {}
-    batch = _decoded_by_channel(s, codecs, learnt)
+    learnt = {} if learnt is None else learnt
+    reads = {cid: iter(v) for cid, v in (_decoded_by_channel(s, codecs, learnt) if batch is None else batch).items()}
     for m in s.messages:
+        if m.channel_id in skip:
+            continue
         codec = codecs.get(m.channel_id)
         if codec is not None:
-            got = next(batch[m.channel_id]) if m.channel_id in batch else codec.decode(m.data)
+            got = next(reads[m.channel_id]) if m.channel_id in reads else codec.decode(m.data)
             if got is not None:
                 yield s.channels[m.channel_id], m, None, got
                 continue
@@ -535,12 +540,36 @@ def _contents(s: Scan, namespace: str) -> BagContents:
     topics: dict[str, str] = {}
     meta = s.metadata
     with mcap_errors(path):
-        for channel, message, decoded, read in decoded_messages(s, _wire_codecs(s, namespace)):
-            t = channel.topic
-            if t not in topics:
+        codecs, learnt = _wire_codecs(s, namespace), {}
+        batch = _decoded_by_channel(s, codecs, learnt)
+        order = dict.fromkeys(m.channel_id for m in s.messages)  # the channels with messages, as they first come
+        per_topic = Counter(s.channels[cid].topic for cid in order)
+        for cid in order:
+            channel = s.channels[cid]
+            if channel.topic not in topics:
                 schema = s.schemas.get(channel.schema_id)
-                topics[t] = schema.name if schema else "?"
-            counts[t] = counts.get(t, 0) + 1
+                topics[channel.topic] = schema.name if schema else "?"
+                counts[channel.topic] = 0
+        # a topic of one channel whose every message its codec read is taken whole (the same rows, in the same
+        # order, as message by message); the others message by message, in file order
+        bulk = frozenset(cid for cid, reads in batch.items()
+                         if per_topic[s.channels[cid].topic] == 1 and all(r is not None for r in reads))
+        for cid in bulk:
+            t, reads = s.channels[cid].topic, batch[cid]
+            counts[t] += len(reads)
+            if not reads:
+                continue
+            if t == f"{namespace}/state":
+                states.append(np.concatenate(reads) / SCALE["state"])
+            elif t == f"{namespace}/reference":
+                refs.append(np.concatenate(reads) / SCALE["reference"])
+            elif t == f"{namespace}/surface_cmd":
+                if any(len(pos) != 3 for _, pos in reads):
+                    raise BagError(f"{path}: CORRUPT: a surface_cmd of other than 3 values")
+                surfaces.extend((ns, list(pos)) for ns, pos in reads)
+        for channel, message, decoded, read in decoded_messages(s, codecs, batch, learnt, bulk):
+            t = channel.topic
+            counts[t] += 1
             if t == f"{namespace}/state":  # a block of plant steps (or, in older bags, one)
                 states.append(read / SCALE["state"] if read is not None else _in_core_units("state", decoded, path))
             elif t == f"{namespace}/reference":

@@ -172,13 +172,19 @@ def _read_both_ways(path):
     """read_bag with every channel through the nodes' codecs, and with none (mcap_ros2 alone); and how many
     messages the codecs read."""
     read = [0]
-    real = bagmod.decoded_messages
+    real_batch, real = bagmod._decoded_by_channel, bagmod.decoded_messages
 
-    def counting(s, codecs=None):
-        for item in real(s, codecs):
-            read[0] += item[3] is not None
+    def counting_batch(s, codecs, learnt):  # a channel's messages read at once (taken whole, or one by one below)
+        out = real_batch(s, codecs, learnt)
+        read[0] += sum(r is not None for reads in out.values() for r in reads)
+        return out
+
+    def counting(s, codecs=None, batch=None, learnt=None, skip=frozenset()):
+        for item in real(s, codecs, batch, learnt, skip):
+            read[0] += item[3] is not None and item[0].id not in (batch or {})  # not counted twice
             yield item
-    with mock.patch.object(bagmod, "WIRE_MIN_MESSAGES", 1), mock.patch.object(bagmod, "decoded_messages", counting):
+    with mock.patch.object(bagmod, "WIRE_MIN_MESSAGES", 1), mock.patch.object(bagmod, "decoded_messages", counting), \
+            mock.patch.object(bagmod, "_decoded_by_channel", counting_batch):
         fast = read_bag(path)
     with mock.patch.object(bagmod, "_wire_codecs", lambda s, ns: {}):
         plain = read_bag(path)
