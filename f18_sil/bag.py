@@ -439,6 +439,13 @@ def _topic_codec(wire: Any, rel: str) -> Any:
         return codec
 
 
+def wants_codecs(expected_counts: dict[str, int]) -> bool:
+    """Whether a bag of these message counts (by topic) is read with the nodes' codecs in a process without rclpy
+    (:func:`_wire_codecs`' rule): a short run's bag is read by mcap_ros2 alone."""
+    wanted = [n for n in expected_counts.values() if n >= WIRE_MIN_MESSAGES]
+    return bool(wanted) and sum(wanted) >= WIRE_IMPORT_MIN_MESSAGES
+
+
 def warm_readers() -> None:
     """What :func:`read_bag` imports and the codecs it builds, done ahead of it (``f18-sil launch`` does this while
     its run goes on). Without rclpy, only mcap_ros2's decoder."""

@@ -712,7 +712,7 @@ def cmd_launch(args: Any) -> int:
                 # in lockstep only: a run in real time must not share its cores with an import
                 bar = RunProgress(setup, getattr(args, "quiet", False),
                                   on_start=None if args.real_time else functools.partial(
-                                      _import_meanwhile, not args.no_plots))
+                                      _import_meanwhile, not args.no_plots, setup.manifest["expected_counts"]))
                 try:
                     if args.composed:
                         ending = _run_composed_process(setup, domain, args, rt_priority, intr, bar)
@@ -728,18 +728,20 @@ def cmd_launch(args: Any) -> int:
         return _report(setup, ending, wall, args, scen)
 
 
-def _import_meanwhile(plots: bool) -> None:
+def _import_meanwhile(plots: bool, expected_counts: dict[str, int]) -> None:
     """What the report after the run needs, prepared in a thread while a lockstep run starts and goes on, from the
     plant's first report on (set up: the handshake that follows leaves the cores idle; before, the node processes'
-    start-up has every core): the bag reader's imports and its codecs (:func:`f18_sil.bag.warm_readers`, about
-    0.5 s of CPU) and, with figures, matplotlib's import (about 0.4 s); the report waits for the thread. A failure
-    here is left to the report's own import to raise."""
+    start-up has every core): for a bag the nodes' codecs will read, the reader's imports and the codecs
+    (:func:`f18_sil.bag.warm_readers`, about 0.5 s of CPU) and, with figures, matplotlib's import (about 0.4 s);
+    the report waits for the thread. A failure here is left to the report's own import to raise."""
     import importlib
     import threading
 
     def load() -> None:
         with contextlib.suppress(Exception):
-            importlib.import_module("f18_sil.bag").warm_readers()
+            bag = importlib.import_module("f18_sil.bag")
+            if bag.wants_codecs(expected_counts):
+                bag.warm_readers()
         if plots:
             with contextlib.suppress(Exception):
                 importlib.import_module("f18_sil.plots")

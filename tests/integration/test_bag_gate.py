@@ -381,3 +381,13 @@ def test_readers_warmed_ahead_share_the_stamped_codecs_and_read_the_same(bag):
     assert {s.channels[i].topic: c for i, c in again.items()}["/f18/state"] is not by_topic["/f18/state"]
     for k in bag["contents"].series:
         np.testing.assert_array_equal(contents.series[k], bag["contents"].series[k], err_msg=k)
+
+
+def test_the_launcher_warms_the_codecs_only_for_a_bag_they_will_read():
+    """``wants_codecs`` says what ``_wire_codecs`` does in a process without rclpy: no codecs for a short run's
+    bag (mcap_ros2 reads it; building them would cost more), codecs for an 80 s run's."""
+    from f18_sil.core.schedule import Schedule
+
+    short, long_ = Schedule(1e-3, 2, 20, 0, 100).expected_counts(), Schedule(1e-3, 2, 20, 0, 80_000).expected_counts()
+    assert not bagmod.wants_codecs(short) and bagmod.wants_codecs(long_)
+    assert max(short.values()) < bagmod.WIRE_MIN_MESSAGES <= max(long_.values())
