@@ -564,15 +564,11 @@ def _contents(s: Scan, namespace: str) -> BagContents:
         for cid in bulk:
             t, reads = s.channels[cid].topic, batch[cid]
             counts[t] += len(reads)
-            if not reads:
-                continue
             if t == f"{namespace}/state":
                 states.append(np.concatenate(reads) / SCALE["state"])
             elif t == f"{namespace}/reference":
                 refs.append(np.concatenate(reads) / SCALE["reference"])
-            elif t == f"{namespace}/surface_cmd":
-                if any(len(pos) != 3 for _, pos in reads):
-                    raise BagError(f"{path}: CORRUPT: a surface_cmd of other than 3 values")
+            elif t == f"{namespace}/surface_cmd":  # the codec's layout holds three positions
                 surfaces.extend((ns, list(pos)) for ns, pos in reads)
         for channel, message, decoded, read in decoded_messages(s, codecs, batch, learnt, bulk):
             t = channel.topic

@@ -339,18 +339,14 @@ def skeleton_rows(n: int, domain: int) -> list[dict]:
 
     env = child_env(domain)
     rows = []
-    for readers in (0, 1):
-        out = subprocess.run([sys.executable, "-c", SKELETON, str(n), str(readers)], env=env, capture_output=True,
-                             text=True, timeout=120).stdout
-        m = re.search(r"RTT_US ([0-9.]+)", out)
-        rows.append({"stage": f"floor: protocol skeleton, one process, raw, {readers} recorder",
-                     "round_trip_us": float(m.group(1)) if m else float("nan"), "n": n})
-    for readers in (0, 1):  # the same within the process (f18_sil.ros.intra: launch --composed), spun as it spins
-        out = subprocess.run([sys.executable, "-c", INTRA_SKELETON, str(n), str(readers)], env=env,
-                             capture_output=True, text=True, timeout=120).stdout
-        m = re.search(r"RTT_US ([0-9.]+)", out)
-        rows.append({"stage": f"floor: protocol skeleton, within the process, {readers} recorder",
-                     "round_trip_us": float(m.group(1)) if m else float("nan"), "n": n})
+    # over DDS, and within the process (f18_sil.ros.intra: launch --composed), each spun as its graph spins
+    for script, where in ((SKELETON, "one process, raw"), (INTRA_SKELETON, "within the process")):
+        for readers in (0, 1):
+            out = subprocess.run([sys.executable, "-c", script, str(n), str(readers)], env=env, capture_output=True,
+                                 text=True, timeout=120).stdout
+            m = re.search(r"RTT_US ([0-9.]+)", out)
+            rows.append({"stage": f"floor: protocol skeleton, {where}, {readers} recorder",
+                         "round_trip_us": float(m.group(1)) if m else float("nan"), "n": n})
     return rows
 
 

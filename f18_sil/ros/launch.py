@@ -643,8 +643,7 @@ def _finish_outputs(setup: RunSetup, status: dict[str, Any], metrics: dict[str, 
         (d / "metrics.json").write_text(json.dumps(metrics, indent=2))
     (d / "status.json").write_text(json.dumps(status, indent=2))
     if plots and contents is not None:
-        while _IMPORTING:
-            _IMPORTING.pop().join()
+        _join_imports()
         from f18_sil.plots import plot_run
 
         plot_run(contents.series, d / "figures", name, scenario=contents.scenario,
@@ -756,6 +755,11 @@ def _import_meanwhile(plots: bool, expected_counts: dict[str, int]) -> None:
 _IMPORTING: list[Any] = []
 
 
+def _join_imports() -> None:
+    while _IMPORTING:
+        _IMPORTING.pop().join()
+
+
 def _report(setup: RunSetup, ending: Ending, wall: float, args: Any, scen: sc.Scenario) -> int:
     """After the run: the bag read back (its intact prefix, for an aborted run), metrics, status and figures
     written, the table printed; the exit code."""
@@ -781,8 +785,7 @@ def _report(setup: RunSetup, ending: Ending, wall: float, args: Any, scen: sc.Sc
         _write_final(setup, status, None, None, False, scen.name)
         return 2
     contents, metrics, unreadable = None, None, ""
-    while _IMPORTING:
-        _IMPORTING.pop().join()
+    _join_imports()
     try:
         contents = read_bag(setup.bag_dir)
         metrics = bag_metrics(contents)

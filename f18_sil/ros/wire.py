@@ -181,12 +181,9 @@ class StampedWire:
         a bag's thousands of messages of a topic at the cost of a few array operations."""
         out: list[tuple[int, tuple[float, ...]] | None] = [None] * len(raws)
         idx = [i for i, r in enumerate(raws) if len(r) == self.end]
-        if not idx or not _LITTLE:
-            return [self.decode(r) for r in raws] if not _LITTLE else out
-        a = np.frombuffer(b"".join([raws[i] for i in idx]), dtype=np.uint8).reshape(len(idx), self.end)
-        ok = np.ones(len(idx), dtype=bool)
-        for (s, e), b in zip(self.fixed, self.fixed_bytes):
-            ok &= (a[:, s:e] == np.frombuffer(b, dtype=np.uint8)).all(axis=1)
+        if not idx:
+            return out
+        a, ok = _stacked(raws, idx, self.end, self.fixed, self.fixed_bytes)
         t_ns = (np.ascontiguousarray(a[:, 4:8]).view("<i4")[:, 0].astype(np.int64) * 1_000_000_000
                 + np.ascontiguousarray(a[:, 8:12]).view("<u4")[:, 0])
         values = [np.ascontiguousarray(a[:, o:o + 8]).view("<f8")[:, 0].tolist() for o in self.offsets]
@@ -235,6 +232,17 @@ def _imu_floats(v):  # type: ignore[no-untyped-def]
 def TrackingErrorWire() -> StampedWire:  # noqa: N802
     """``tracking_error``: a Vector3Stamped in map_ned."""
     return StampedWire(lambda t_ns, v: itf.vector3_msg(t_ns, v, itf.FRAME_NED), Vector3Stamped, "tracking_error")
+
+
+def _stacked(raws: list[bytes], idx: list[int], size: int, spans: list[tuple[int, int]],
+             fixed: list[bytes]) -> tuple[np.ndarray, np.ndarray]:
+    """The messages ``raws[i]`` for i in ``idx`` (each ``size`` bytes) as rows of one uint8 array, and for each
+    whether its bytes in ``spans`` are ``fixed`` (what ``decode`` checks one message at a time)."""
+    a = np.frombuffer(b"".join([raws[i] for i in idx]), dtype=np.uint8).reshape(len(idx), size)
+    ok = np.ones(len(idx), dtype=bool)
+    for (s, e), b in zip(spans, fixed):
+        ok &= (a[:, s:e] == np.frombuffer(b, dtype=np.uint8)).all(axis=1)
+    return a, ok
 
 
 def _cut(spans: list[tuple[int, int]], holes: list[tuple[int, int]]) -> list[tuple[int, int]]:
@@ -321,9 +329,8 @@ class BlockWire:
     def prefix_bytes(self) -> int | None:
         """The length of what comes before the rows in the layouts learnt (the same for every row count), or None
         before the first."""
-        for n, (prefix, _, _) in self._by_rows.items():
-            return len(prefix)
-        return None
+        first = next(iter(self._by_rows.values()), None)
+        return None if first is None else len(first[0])
 
     def decode_many(self, raws: list[bytes]) -> list[np.ndarray | None]:
         """:meth:`decode` of each of ``raws`` (the same rows, None for the same messages), read as one array per row
@@ -339,10 +346,7 @@ class BlockWire:
             if n is None:
                 continue
             prefix, spans, fixed = self._by_rows[n]
-            a = np.frombuffer(b"".join([raws[i] for i in idx]), dtype=np.uint8).reshape(len(idx), size)
-            ok = np.ones(len(idx), dtype=bool)
-            for (s, e), b in zip(spans, fixed):
-                ok &= (a[:, s:e] == np.frombuffer(b, dtype=np.uint8)).all(axis=1)
+            a, ok = _stacked(raws, idx, size, spans, fixed)
             rows = np.ascontiguousarray(a[:, len(prefix):]).view(np.float64).reshape(len(idx), n, self.m)
             rows.flags.writeable = False
             for j, (i, good) in enumerate(zip(idx, ok.tolist())):
