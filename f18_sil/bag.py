@@ -479,7 +479,7 @@ def _decoded_by_channel(s: Scan, codecs: dict[int, Any], learnt: dict[int, int])
             prefix, row_bytes = codec.prefix_bytes(), 8 * codec.m
             for size in sorted({len(r) for r in raws}):
                 n, rest = divmod(size - prefix, row_bytes)
-                if (not rest and 0 < n <= WIRE_MAX_LEARNT_ROWS and n not in codec._by_rows
+                if (not rest and 0 < n <= WIRE_MAX_LEARNT_ROWS and not codec.knows(n)
                         and learnt.get(cid, 0) < WIRE_MAX_LEARNT):
                     learnt[cid] = learnt.get(cid, 0) + 1
                     codec.learn(n)

@@ -326,6 +326,10 @@ class BlockWire:
                     return None
         return np.frombuffer(raw, dtype=np.float64, offset=len(prefix)).reshape(n, self.m)
 
+    def knows(self, n: int) -> bool:
+        """Whether the layout of blocks of ``n`` rows is learnt."""
+        return n in self._by_rows
+
     def prefix_bytes(self) -> int | None:
         """The length of what comes before the rows in the layouts learnt (the same for every row count), or None
         before the first."""
