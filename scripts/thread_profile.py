@@ -21,6 +21,7 @@ import argparse
 import collections
 import os
 import re
+import signal
 import subprocess
 import sys
 import tempfile
@@ -65,6 +66,8 @@ def descendants(root: int) -> list[int]:
 
 
 def role_of(pid: int) -> str | None:
+    """The node role a process of the launch runs (its console script, or the entry module's process kind), or
+    None for a process that is not one of ours."""
     try:
         with open(f"/proc/{pid}/cmdline", "rb") as f:
             argv = f.read().split(b"\0")
@@ -77,7 +80,7 @@ def role_of(pid: int) -> str | None:
     if b"f18_sil.ros.entry" in argv:  # composed or a group: python -m f18_sil.ros.entry WHAT ...
         i = argv.index(b"f18_sil.ros.entry")
         return argv[i + 1].decode() + (f" {argv[i + 2].decode()}" if argv[i + 1] == b"group" else "")
-    return "launcher" if any(os.path.basename(a) == b"f18-sil" for a in argv) else None
+    return None
 
 
 def kind_of(thread_name: str, main: bool) -> str:
@@ -88,10 +91,11 @@ def kind_of(thread_name: str, main: bool) -> str:
 
 
 def snapshot(root: int) -> dict[tuple[str, int], tuple[str, int, int, int]]:
-    """(role, tid) -> (kind, voluntary switches, involuntary switches, CPU ticks) of every thread of the launch."""
+    """(role, tid) -> (kind, voluntary switches, involuntary switches, CPU ticks) of every thread of the launch
+    whose process is ``root``, the launcher."""
     out = {}
     for pid in descendants(root):
-        role = role_of(pid)
+        role = "launcher" if pid == root else role_of(pid)
         if role is None:
             continue
         try:
@@ -160,11 +164,16 @@ def profile(scenario: str, extra: list[str], after_s: float, window_s: float, na
         cmd = [sys.executable, "-m", "f18_sil.cli", "launch", scenario, "--bag-dir", str(bags), "--no-plots",
                "--quiet", *extra]
         proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        time.sleep(after_s)
-        k0, a, t0 = progress(bags), snapshot(proc.pid), time.monotonic()
-        time.sleep(window_s)
-        k1, b, t1 = progress(bags), snapshot(proc.pid), time.monotonic()
-        out, _ = proc.communicate()
+        try:
+            time.sleep(after_s)
+            k0, a, t0 = progress(bags), snapshot(proc.pid), time.monotonic()
+            time.sleep(window_s)
+            k1, b, t1 = progress(bags), snapshot(proc.pid), time.monotonic()
+            out, _ = proc.communicate()
+        finally:  # interrupted: the launch stops (SIGINT, as a user's Ctrl-C) before its folder goes
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+                proc.communicate(timeout=60)
     if proc.returncode != 0 or k0 is None or k1 is None or k1 <= k0:
         raise RuntimeError(f"{out[-2000:]}\nthe launch failed, or its loop did not run in the window (try a longer "
                            "run or an earlier --after)")
