@@ -35,7 +35,8 @@ from f18_refgen.core.reference import CommandProfile, ReferenceGenerator
 from f18_refgen.core.stepper import ReferenceStepper
 from f18_sil.core.errors import DivergenceError, ParameterError, out_of_range
 from f18_sil.core.loop import (BAD_COMMAND, BAD_STATE, COMPLETED, N_AUG, SINGULAR_B_S, Z_PLANT, Z_REF,
-                               ContinuousWork, Series, SeriesBuffer, run_continuous, run_loop)
+                               ContinuousWork, ReferenceSeries, Series, SeriesBuffer, reference_series,
+                               run_continuous, run_loop)
 from f18_sil.core.schedule import Schedule
 from f18_sim.core.config import Key, keyed
 from f18_sim.core.envelope import Envelope, command_violation, state_violation
@@ -355,6 +356,14 @@ def end_reason(cfg: ClosedLoopConfig, end: int, t_fail_s: float, cond: float, co
     return "completed"
 
 
+def reference_of_run(ref: ReferenceStepper, sched: Schedule, engine: str = "fast") -> ReferenceSeries:
+    """The reference of a multirate run from the stepper's state (:func:`f18_sil.core.loop.reference_series`; the
+    stepper is left as it was)."""
+    out = ReferenceSeries.empty(sched)
+    jit_of(engine)(reference_series)(ref.r.copy(), ref.gen.segs, ref.gen.lam, sched, *out)
+    return out
+
+
 def simulate_multirate(cfg: ClosedLoopConfig, engine: str = "fast", buffer: SeriesBuffer | None = None) -> RunResult:
     """The discrete multirate law (outer 50 Hz, inner 500 Hz, plant 1 kHz by default), zero-order holds:
     :func:`f18_sil.core.loop.run_loop`, compiled (``fast``) or as written (``reference``). ``buffer``: the
@@ -365,12 +374,14 @@ def simulate_multirate(cfg: ClosedLoopConfig, engine: str = "fast", buffer: Seri
     plant, ref = plant_stepper(cfg, "reference"), reference_stepper(cfg, "reference")
     outer, inner = outer_stepper(cfg, "reference"), inner_stepper(cfg, "reference")
     sensors = sensor_model(cfg, "reference")
-    out = Series.empty(sched.n_steps + 1) if buffer is None else buffer.series(sched.n_steps + 1)
+    buffer = SeriesBuffer() if buffer is None else buffer
+    key = (engine, ref.r.tobytes(), ref.gen.segs.tobytes(), ref.gen.lam.tobytes(), sched)
+    reference = buffer.reference(key, lambda: reference_of_run(ref, sched, engine))
+    out = buffer.series(sched.n_steps + 1, reference)
     fail = np.full(N_STATES, np.nan)
     end, rows, cond, code = run(plant.x.copy(), plant.plant.coefficients, plant.c_accel, cfg.accel_source != "design",
-                                ref.r, ref.gen.segs, ref.gen.lam, outer.K, inner.K, inner.c_nominal,
-                                envelope_constants(cfg), sched, out, fail, plant.gusts, cfg.sensors.on,
-                                sensors.errors)
+                                reference.outer_R, outer.K, inner.K, inner.c_nominal, envelope_constants(cfg), sched,
+                                out, fail, plant.gusts, cfg.sensors.on, sensors.errors)
     reason = end_reason(cfg, end, rows * sched.dt_s, cond, code, fail)
     m = rows
     return RunResult("multirate", *(a[:m] for a in out), end != COMPLETED, reason,

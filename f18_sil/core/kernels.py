@@ -34,7 +34,7 @@ SOURCES = (
              "on_outer_sample", "rate_transition", "phase_compensated", "actuate", "inner_update")),
     (schedule, ("outer_fires", "inner_fires", "computed_at", "delay_line", "run_length")),
     (wire_units, ("through_wire", "state_through_wire")),
-    (loop, ("run_loop", "continuous_rates", "run_continuous")),
+    (loop, ("reference_series", "run_loop", "continuous_rates", "run_continuous")),
     (metrics, ("series_reductions",)),
 )
 #: (module, function, its compiled replacement): in compiled code the replacement runs wherever the function is

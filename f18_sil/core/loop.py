@@ -4,7 +4,9 @@
 
 Multirate, on the schedule of :mod:`f18_sil.core.schedule`: at every plant step k: check x(k); at an outer step the
 outer law (its accelerometer sees the deflections applied over the last step), then at an inner step the inner
-law, on the same sample; the delay line; check the commands; record; the plant's RK4 step and the reference's.
+law, on the same sample; the delay line; check the commands; record; the plant's RK4 step. The reference does not
+depend on the aircraft: :func:`reference_series` runs it over the whole run first (the runs of a campaign share it),
+and the loop reads it.
 
 Continuous (the paper's setting): one RK4 step of the augmented state (:data:`N_AUG`: plant, reference, the outer
 integrals, xi, eta, the Eq. (43) filter) per step, the laws evaluated at every stage (:func:`continuous_rates`).
@@ -19,7 +21,8 @@ import numpy as np
 from f18_inner_ctrl.core.inner import (InnerConstants, inner_law, inner_state, inner_update, limit_command,
                                        on_outer_sample)
 from f18_outer_ctrl.core.smc import MAX_CONDITION_B_S, N_OUTER_MEMORY, OuterConstants, engine_limited_law, outer_update
-from f18_refgen.core.reference import reference_derivative, reference_outputs, reference_step, segment_at
+from f18_refgen.core.reference import (N_REF_STATES, reference_derivative, reference_outputs, reference_step,
+                                      segment_at)
 from f18_sil.core.schedule import Schedule, delay_line, inner_fires, outer_fires
 from f18_sil.core.wire_units import FT_M, LBF_N, state_through_wire, through_wire
 from f18_sim.core.envelope import command_violation, state_violation
@@ -45,10 +48,42 @@ class Series(NamedTuple):
     V_chi_gamma_r: np.ndarray  # (n, 3)
 
     @staticmethod
-    def empty(n: int) -> Series:
-        f = np.full
+    def empty(n: int, n_reference: int | None = None) -> Series:
+        """n rows of nan; the reference's two series ``n_reference`` rows (default n: 0 where a
+        :class:`ReferenceSeries` will take their place)."""
+        f, m = np.full, n if n_reference is None else n_reference
         return Series(f(n, np.nan), f((n, N_STATES), np.nan), f((n, 3), np.nan), f(n, np.nan), f((n, 3), np.nan),
-                      f((n, 3), np.nan), f((n, 4), np.nan), f((n, 3), np.nan))
+                      f((m, 3), np.nan), f((n, 4), np.nan), f((m, 3), np.nan))
+
+
+class ReferenceSeries(NamedTuple):
+    """The reference of a multirate run (:func:`reference_series`; nothing writes it once made: the runs of a
+    campaign share it): every plant step's X1r and filtered (V_r, chi_r, gamma_r), which are the run's series of
+    them, and X1r .. X1r''' at each outer step, what the outer law reads."""
+
+    X1r_ft: np.ndarray  # (n, 3)
+    V_chi_gamma_r: np.ndarray  # (n, 3)
+    outer_R: np.ndarray  # (outer steps, 4, 3): row j at plant step j n_outer
+
+    @staticmethod
+    def empty(sched: Schedule) -> ReferenceSeries:
+        n = sched.n_steps + 1
+        return ReferenceSeries(np.empty((n, 3)), np.empty((n, 3)), np.empty((sched.n_steps // sched.n_outer + 1, 4, 3)))
+
+
+def reference_series(r, segs, lam, sched: Schedule, X1r, V_chi_gamma, outer_R) -> None:  # type: ignore[no-untyped-def]
+    """The reference from the state ``r`` at step 0 (advanced in place) over the run's plant steps, as the loop
+    reads it (:class:`ReferenceSeries`): at each step k its outputs, then one RK4 step of the reference; X1r'
+    .. X1r''' (:func:`~f18_refgen.core.reference.reference_outputs`) only at the outer steps, where they are read."""
+    work = np.empty((5, N_REF_STATES))
+    for k in range(sched.n_steps + 1):
+        if outer_fires(sched, k):
+            reference_outputs(r, outer_R[k // sched.n_outer])
+        for i in range(3):
+            X1r[k, i] = r[9 + i]  # reference_outputs' first row
+        V_chi_gamma[k, 0], V_chi_gamma[k, 1], V_chi_gamma[k, 2] = r[0], r[3], r[6]
+        if k < sched.n_steps:
+            reference_step(k * sched.dt_s, r, segs, lam, sched.dt_s, work)
 
 
 class SeriesBuffer:
@@ -56,33 +91,42 @@ class SeriesBuffer:
     fresh 80 s series is 20 MB of new pages each run. :meth:`series` returns the first ``n`` rows as an earlier run
     left them (nan in new memory): :func:`run_loop` writes every value of each row it records, and a run's result
     is those rows only (tests/unit/test_campaign.py), so they are not filled again (20 MB written each run, 2% of
-    a campaign's). What a run returned from it is overwritten by the next run."""
+    a campaign's). What a run returned from it is overwritten by the next run. The last run's reference is kept
+    with its inputs (:meth:`reference`), and is a result's X1r_ft and V_chi_gamma_r: the runs of a campaign differ
+    in the aircraft, not in the reference, and a caller reduces a result, it does not write it."""
 
     def __init__(self) -> None:
         self._full: Series | None = None
+        self._reference: tuple[tuple, ReferenceSeries] | None = None
 
-    def series(self, n: int) -> Series:
+    def series(self, n: int, ref: ReferenceSeries) -> Series:
+        """The loop's rows 0 .. n - 1, the reference's series ``ref`` (n rows) as theirs."""
         if self._full is None or len(self._full.t_s) < n:
-            self._full = Series.empty(n)
-            return self._full
-        return Series(*(a[:n] for a in self._full))
+            self._full = Series.empty(n, 0)
+        return Series(*(a[:n] for a in self._full))._replace(X1r_ft=ref.X1r_ft, V_chi_gamma_r=ref.V_chi_gamma_r)
+
+    def reference(self, key: tuple, make) -> ReferenceSeries:  # type: ignore[no-untyped-def]
+        """The reference of the inputs ``key``: the last one if its inputs were the same, else ``make()``."""
+        if self._reference is None or self._reference[0] != key:
+            self._reference = None  # its memory goes before the next is made
+            self._reference = (key, make())
+        return self._reference[1]
 
 
-def run_loop(x, c_truth: tuple, c_accel: tuple, use_meas: bool, r, segs, lam, KO: OuterConstants,  # type: ignore[no-untyped-def]
+def run_loop(x, c_truth: tuple, c_accel: tuple, use_meas: bool, outer_R, KO: OuterConstants,  # type: ignore[no-untyped-def]
              KI: InnerConstants, c_inner: tuple, env: tuple, sched: Schedule, out: Series, fail, gusts,
              sensors_on: bool, sensor_errors) -> tuple:
-    """The run from x(0) = ``x`` and the reference state ``r`` (both advanced in place) over ``sched.n_steps``,
-    in the gusts of the unit series ``gusts`` (f18_sim.core.turbulence; one row of zeros: still air). With
-    ``sensors_on`` both laws see the state and the accelerometers through the errors ``sensor_errors``
-    (f18_sim.core.sensors); the truth is what is recorded. The laws see the state, the accelerometer, the
-    reference and the thrust rate as the graph's nodes receive them, through the wire's SI
-    (:mod:`f18_sil.core.wire_units`).
+    """The run from x(0) = ``x`` (advanced in place) over ``sched.n_steps``, the outer law on the reference's
+    ``outer_R`` (:class:`ReferenceSeries`, whose two series ``out`` holds: the loop writes the others), in the gusts
+    of the unit series ``gusts`` (f18_sim.core.turbulence; one row of zeros: still air). With ``sensors_on``
+    both laws see the state and the accelerometers through the errors ``sensor_errors`` (f18_sim.core.sensors); the
+    truth is what is recorded. The laws see the state, the accelerometer, the reference and the thrust rate as the
+    graph's nodes receive them, through the wire's SI (:mod:`f18_sil.core.wire_units`).
 
     Returns (end, rows recorded, cond(B_s), check code): ``end`` one of COMPLETED, BAD_STATE (x(k) outside: the code
     of :func:`state_violation`), SINGULAR_B_S, BAD_COMMAND (the code of :func:`command_violation`); ``fail`` holds
     the state, or the applied commands (delta, thrust rate), at the step the run ended."""
     xn = np.empty(N_STATES)
-    R, ref_work = np.empty((4, 3)), np.empty((5, 12))
     integrals, integrand = np.zeros(N_OUTER_MEMORY), np.empty(N_OUTER_MEMORY)
     s1, f_s = np.zeros(4), np.empty(4)
     B_s, u_c = np.empty((4, 4)), np.zeros(4)
@@ -95,14 +139,13 @@ def run_loop(x, c_truth: tuple, c_accel: tuple, use_meas: bool, r, segs, lam, KO
     Rw = np.empty((4, 3))  # the reference as the wire delivers it
     ct = turbulence_of(c_truth)
     thrust_rate = 0.0
-    out_t, out_x, out_delta, out_thrust, out_omega, out_X1r, out_s1, out_vcg = out
+    out_t, out_x, out_delta, out_thrust, out_omega, _, out_s1, _ = out
     for k in range(sched.n_steps + 1):
         t = k * sched.dt_s
         code = state_violation(x, env)
         if code:
             fail[:N_STATES] = x
             return BAD_STATE, k, 0.0, code
-        reference_outputs(r, R)
         if ct[0] != 0.0:  # still air: the gust stays zero (and the call is not made)
             gust_at(-x[IZ], k, gusts, ct, gust)
         fires_outer, fires_inner = outer_fires(sched, k), inner_fires(sched, k)
@@ -122,7 +165,7 @@ def run_loop(x, c_truth: tuple, c_accel: tuple, use_meas: bool, r, segs, lam, KO
                 else:
                     accel_ned(x, applied, gust, c_accel, a_meas)
                     through_wire(a_meas, FT_M)
-            Rw[:, :] = R
+            Rw[:, :] = outer_R[k // sched.n_outer]
             through_wire(Rw, FT_M)
             cond = outer_update(xm, Rw, integrals, a_meas, use_meas, KO, s1, f_s, B_s, u_c, integrand)
             if not cond < MAX_CONDITION_B_S:
@@ -143,15 +186,12 @@ def run_loop(x, c_truth: tuple, c_accel: tuple, use_meas: bool, r, segs, lam, KO
         for i in range(3):
             out_delta[k, i] = applied[i]
             out_omega[k, i] = omega_v[i]
-            out_X1r[k, i] = R[0, i]
         out_thrust[k] = applied[3]
         for i in range(4):
             out_s1[k, i] = s1[i]
-        out_vcg[k, 0], out_vcg[k, 1], out_vcg[k, 2] = r[0], r[3], r[6]
         if k < sched.n_steps:
             rk4_plant(x, applied[0], applied[1], applied[2], applied[3], gust, c_truth, sched.dt_s, xn)
             x[:] = xn
-            reference_step(t, r, segs, lam, sched.dt_s, ref_work)
     return COMPLETED, sched.n_steps + 1, 0.0, 0
 
 

@@ -130,9 +130,10 @@ def test_every_exported_function_computes_the_bits_numba_compiles(preset, module
         pass
     else:
         assert not cl.simulate(sc.load(preset, overrides, "continuous").config, "continuous", "fast").diverged
-    expected = {"f18_sil.core.loop.run_loop", "f18_sim.core.stepper.plant_rows", "f18_sim.core.stepper.rk4_plant",
-                "f18_outer_ctrl.core.smc.outer_update", "f18_inner_ctrl.core.inner.inner_update",
-                "f18_inner_ctrl.core.inner.on_outer_sample", "f18_refgen.core.reference.reference_rows"}
+    expected = {"f18_sil.core.loop.run_loop", "f18_sil.core.loop.reference_series", "f18_sim.core.stepper.plant_rows",
+                "f18_sim.core.stepper.rk4_plant", "f18_outer_ctrl.core.smc.outer_update",
+                "f18_inner_ctrl.core.inner.inner_update", "f18_inner_ctrl.core.inner.on_outer_sample",
+                "f18_refgen.core.reference.reference_rows"}
     assert expected <= set(calls), f"not exercised: {sorted(expected - set(calls))}"
     if cfg.sensors.on:
         assert {"f18_sim.core.sensors.measure_state", "f18_sim.core.sensors.measure_accel"} <= set(calls)

@@ -111,14 +111,14 @@ def test_a_reused_series_buffer_gives_what_fresh_series_give():
     run's."""
     import numpy as np
 
-    from f18_sil.core.closed_loop import SERIES, simulate_multirate
-    from f18_sil.core.loop import Series, SeriesBuffer
+    from f18_sil.core.closed_loop import SERIES, schedule_of, simulate_multirate
+    from f18_sil.core.loop import ReferenceSeries, Series, SeriesBuffer
 
     buf = SeriesBuffer()
     long_cfg = sc.load("paper-fc1-turn", ["duration_s=1.0"]).config
     short_cfg = sc.load("paper-fc1-helix", ["duration_s=0.5", "maneuver.t_start_s=0.1"]).config
     long_run = simulate_multirate(long_cfg, "fast", buf)
-    rows = buf.series(501)
+    rows = buf.series(501, ReferenceSeries.empty(schedule_of(short_cfg)))
     for a, b in zip(rows, Series.empty(501)):
         assert a.shape == b.shape and a.flags.c_contiguous
     np.testing.assert_array_equal(rows.x, long_run.x[:501])  # the long run's rows, as it left them
@@ -127,7 +127,44 @@ def test_a_reused_series_buffer_gives_what_fresh_series_give():
     assert reused.reason == alone.reason and reused.t_final_s == alone.t_final_s
     for name in SERIES:
         np.testing.assert_array_equal(getattr(reused, name), getattr(alone, name), err_msg=name)
-    assert len(buf.series(2001).t_s) == 2001  # a longer run gets new memory
+    assert len(buf.series(2001, ReferenceSeries.empty(schedule_of(long_cfg)._replace(n_steps=2000))).t_s) == 2001
+
+
+def test_the_runs_of_a_buffer_share_a_reference_only_where_its_inputs_are_the_same():
+    """SeriesBuffer.reference: a campaign's second run (other design-model factors) takes the first run's reference
+    (the same arrays, not made again) and gives what a run alone gives; another maneuver, another duration, another
+    start of the reference or another engine makes its own; each run gives what it gives alone."""
+    import dataclasses
+
+    import numpy as np
+
+    from f18_sil.core.closed_loop import SERIES, simulate_multirate
+    from f18_sil.core.loop import SeriesBuffer
+
+    buf, made = SeriesBuffer(), []
+    keep = buf.reference
+    buf.reference = lambda key, make: keep(key, lambda: made.append(key) or make())  # type: ignore[method-assign]
+    base = sc.load("paper-fc1-turn", ["duration_s=1.0", "maneuver.t_start_s=0.2"]).config
+    x1r = simulate_multirate(base, "fast", buf).X1r_ft
+    helix = ["duration_s=0.5", "maneuver.t_start_s=0.2"]
+    aircraft = ["maneuver.t_start_s=0.05", "initial.reference=aircraft", "initial.dz_ft=20"]
+    runs = [(dataclasses.replace(base, nominal_outer=base.truth.scaled_each({"C_Lalpha": 1.4}, "*t")), "fast", False),
+            (sc.load("paper-fc1-helix", ["duration_s=1.0", "maneuver.t_start_s=0.2"]).config, "fast", True),
+            (sc.load("paper-fc1-helix", helix).config, "fast", True),
+            (sc.load("paper-fc1-helix", helix + ["initial.reference=aircraft", "initial.dz_ft=20"]).config, "fast",
+             True),
+            (sc.load("paper-fc1-helix", ["duration_s=0.1"] + aircraft).config, "fast", True),
+            (sc.load("paper-fc1-helix", ["duration_s=0.1"] + aircraft).config, "reference", True),
+            (sc.load("paper-fc1-helix", ["duration_s=0.1"] + aircraft).config, "reference", False)]
+    for cfg, engine, new in runs:
+        before = len(made)
+        res = simulate_multirate(cfg, engine, buf)
+        assert len(made) == before + new, (cfg.duration_s, cfg.reference_start, engine)
+        if (cfg, engine) == runs[0][:2]:
+            assert np.shares_memory(res.X1r_ft, x1r)
+        alone = simulate_multirate(cfg, engine)
+        for name in SERIES:
+            np.testing.assert_array_equal(getattr(res, name), getattr(alone, name), err_msg=name)
 
 
 @pytest.mark.parametrize("engine", ["fast", "reference"])
@@ -138,12 +175,12 @@ def test_the_loop_writes_every_value_of_every_row_it_returns(case, engine):
     """What lets SeriesBuffer leave its memory as the last run left it: in a buffer whose every value is a sentinel,
     a run (one that completes, one that the envelope ends at 14.8 s) leaves none in the rows it returns."""
     from f18_sil.core.closed_loop import SERIES, schedule_of, simulate_multirate
-    from f18_sil.core.loop import SeriesBuffer
+    from f18_sil.core.loop import ReferenceSeries, SeriesBuffer
 
     sentinel = 7.0e300
     cfg = sc.load("paper-fc1-turn", case).config
     buf = SeriesBuffer()
-    for a in buf.series(schedule_of(cfg).n_steps + 1):  # the rows the run takes
+    for a in buf.series(schedule_of(cfg).n_steps + 1, ReferenceSeries.empty(schedule_of(cfg))):  # the run's rows
         a.fill(sentinel)
     res = simulate_multirate(cfg, engine, buf)
     assert res.diverged == (len(case) > 1)

@@ -57,3 +57,26 @@ def test_bad_profiles():
         CommandSegment(0.0, 700.0, 0.0, 0.0, math.radians(89.0))
     with pytest.raises(ScenarioError, match="lambda"):
         ReferenceGenerator(CommandProfile.paper_turn(700.0), (0.2, -0.2, 0.2))
+
+
+@pytest.mark.parametrize("engine", ["fast", "reference"])
+def test_the_loops_reference_series_is_the_reference_nodes_rows(engine):
+    """f18_sil.core.loop.reference_series (what the multirate loop reads) against the reference node's rows
+    (ReferenceStepper.next_rows): bit for bit, X1r and (V_r, chi_r, gamma_r) at every plant step and X1r ..
+    X1r''' at every outer step, over a helix whose commands jump at 0.25 s and a run that does not end on an outer
+    step."""
+    from f18_sil.core.closed_loop import jit_of
+    from f18_sil.core.loop import ReferenceSeries, reference_series
+    from f18_sil.core.schedule import Schedule
+
+    sched = Schedule(dt_s=1e-3, n_inner=2, n_outer=20, delay=0, n_steps=1013)
+    gen = ReferenceGenerator(CommandProfile.paper_helix(700.0, t_start_s=0.25), (0.5, 0.3, 0.2))
+    rows = ReferenceStepper(gen, sched.dt_s, [10.0, -20.0, -30000.0]).next_rows(sched.n_steps + 1)
+    st = ReferenceStepper(gen, sched.dt_s, [10.0, -20.0, -30000.0])
+    out = ReferenceSeries.empty(sched)
+    jit_of(engine)(reference_series)(st.r, gen.segs, gen.lam, sched, *out)
+    assert out.outer_R.shape == (51, 4, 3)
+    np.testing.assert_array_equal(out.X1r_ft, rows[:, 2:5])
+    np.testing.assert_array_equal(out.V_chi_gamma_r, rows[:, 14:17])
+    np.testing.assert_array_equal(out.outer_R, rows[::sched.n_outer, 2:14].reshape(-1, 4, 3))
+    assert abs(out.V_chi_gamma_r[-1, 0] - 700.0) > 1e-3  # the jump is inside the run
