@@ -45,12 +45,12 @@ REPLACED = ((smc, "condition_number", "condition_bound"),)
 #: the fused multiply-add, exact in both (tests/unit/test_fused.py)
 INTRINSICS = ((fused, "fma"),)
 #: inlined into their callers by numba's IR inliner: functions called every plant or inner step, where a call costs
-#: more than their body (the plant's derivative: the 54 coefficients copied into each of its four calls a step; the
-#: inner law's pieces: the reference counts of the arrays passed). Each assigns every name once: the inliner can
+#: more than their body, or costs much (the plant's derivative and its RK4 step: the 54 coefficients copied into
+#: each call; the inner law's pieces: the reference counts of the arrays passed). Each assigns every name once: the inliner can
 #: lose a name assigned on two paths and compile other numbers (numba issue 7802; it did, in gust_rhs), which
 #: f18_sil.core.compiled.guard_inliner turns into an error and tests/unit/test_fused.py checks in their sources.
-INLINED = ("outer_fires", "inner_fires", "computed_at", "delay_line", "gust_rhs", "rate_transition", "actuate",
-           "inner_law", "matvec3")
+INLINED = ("outer_fires", "inner_fires", "computed_at", "delay_line", "gust_rhs", "rk4_plant", "rate_transition",
+           "actuate", "inner_law", "matvec3")
 
 
 def source_files() -> list[Path]:

@@ -32,17 +32,17 @@ def rk4_plant(x, da: float, dr: float, de: float, thrust_rate: float, gust, c: t
     s = out
     ug, vg, wg = gust[0], gust[1], gust[2]
     k1 = gust_rhs(x, da, dr, de, thrust_rate, ug, vg, wg, c)
-    for i in range(n):
-        s[i] = x[i] + (0.5 * dt) * k1[i]
+    for i1 in range(n):  # (compiled, this function is inlined: a name of its own for each loop)
+        s[i1] = x[i1] + (0.5 * dt) * k1[i1]
     k2 = gust_rhs(s, da, dr, de, thrust_rate, ug, vg, wg, c)
-    for i in range(n):
-        s[i] = x[i] + (0.5 * dt) * k2[i]
+    for i2 in range(n):
+        s[i2] = x[i2] + (0.5 * dt) * k2[i2]
     k3 = gust_rhs(s, da, dr, de, thrust_rate, ug, vg, wg, c)
-    for i in range(n):
-        s[i] = x[i] + dt * k3[i]
+    for i3 in range(n):
+        s[i3] = x[i3] + dt * k3[i3]
     k4 = gust_rhs(s, da, dr, de, thrust_rate, ug, vg, wg, c)
-    for i in range(n):
-        out[i] = x[i] + (dt / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    for i4 in range(n):
+        out[i4] = x[i4] + (dt / 6.0) * (k1[i4] + 2.0 * k2[i4] + 2.0 * k3[i4] + k4[i4])
 
 
 def accel_ned(x, delta, gust, c: tuple, out) -> None:  # type: ignore[no-untyped-def]
