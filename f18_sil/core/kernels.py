@@ -46,9 +46,10 @@ REPLACED = ((smc, "condition_number", "condition_bound"),)
 INTRINSICS = ((fused, "fma"),)
 #: inlined into their callers by numba's IR inliner: functions called every plant or inner step, where a call costs
 #: more than their body, or costs much (the plant's derivative and its RK4 step: the 54 coefficients copied into
-#: each call; the inner law's pieces: the reference counts of the arrays passed). Each assigns every name once: the inliner can
-#: lose a name assigned on two paths and compile other numbers (numba issue 7802; it did, in gust_rhs), which
-#: f18_sil.core.compiled.guard_inliner turns into an error and tests/unit/test_fused.py checks in their sources.
+#: each call; the inner law's pieces: the reference counts of the arrays passed). Each assigns every name once: the
+#: inliner can lose a name assigned on two paths and compile other numbers (numba issue 7802; it did, in gust_rhs),
+#: which f18_sil.core.compiled.guard_inliner turns into an error and tests/unit/test_fused.py checks in their
+#: sources.
 INLINED = ("outer_fires", "inner_fires", "computed_at", "delay_line", "gust_rhs", "rk4_plant", "rate_transition",
            "actuate", "inner_law", "matvec3")
 

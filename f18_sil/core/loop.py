@@ -88,12 +88,13 @@ def reference_series(r, segs, lam, sched: Schedule, X1r, V_chi_gamma, outer_R) -
 
 class SeriesBuffer:
     """The memory of one run's :class:`Series`, kept for the next run (a campaign's runs, one after the other): a
-    fresh 80 s series is 20 MB of new pages each run. :meth:`series` returns the first ``n`` rows as an earlier run
-    left them (nan in new memory): :func:`run_loop` writes every value of each row it records, and a run's result
-    is those rows only (tests/unit/test_campaign.py), so they are not filled again (20 MB written each run, 2% of
-    a campaign's). What a run returned from it is overwritten by the next run. The last run's reference is kept
-    with its inputs (:meth:`reference`), and is a result's X1r_ft and V_chi_gamma_r: the runs of a campaign differ
-    in the aircraft, not in the reference, and a caller reduces a result, it does not write it."""
+    fresh 80 s series is 16 MB of new pages each run (the loop's; the reference's are the :class:`ReferenceSeries`).
+    :meth:`series` returns the first ``n`` rows as an earlier run left them (nan in new memory): :func:`run_loop`
+    writes every value of each row it records, and a run's result is those rows only (tests/unit/test_campaign.py),
+    so they are not filled again (filling them had cost 2% of a campaign). What a run returned from it is
+    overwritten by the next run. The last run's reference is kept with its inputs (:meth:`reference`), and is a
+    result's X1r_ft and V_chi_gamma_r: the runs of a campaign differ in the aircraft, not in the reference, and a
+    caller reduces a result, it does not write it."""
 
     def __init__(self) -> None:
         self._full: Series | None = None
