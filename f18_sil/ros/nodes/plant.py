@@ -52,6 +52,17 @@ from f18_sil.ros.nodes.stats import LoopStats
 from f18_sil.ros.stop import STOP, abort_reason
 from f18_sil.ros.wire import BlockWire, ClockWire, ImuWire, NavOdometryWire, OdometryWire, SurfaceWire
 
+#: a foreign publisher's node before its name is known (the graph's _NODE_NAME_UNKNOWN_, or one counted by the
+#: inputs before the scan saw it)
+UNNAMED = "?"
+
+
+def _node_of(info: Any) -> str | None:
+    """A publisher's node as /namespace/name, or None while its participant's node names have not arrived."""
+    if info.node_name == "_NODE_NAME_UNKNOWN_" or info.node_namespace == "_NODE_NAMESPACE_UNKNOWN_":
+        return None
+    return f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+
 
 class PlantNode(F18Node):
     """Integrates the plant (f18_sim.core.stepper.PlantStepper), owns sim time, publishes /clock and the state."""
@@ -233,10 +244,12 @@ class PlantNode(F18Node):
         for topic in self._loop_topics():
             for info in self.get_publishers_info_by_topic(topic):
                 gid = identity.gid_hex(info.endpoint_gid)
-                if gid == self.announced.gids.get(topic) or gid in self.foreign:
+                if gid == self.announced.gids.get(topic):
                     continue
-                self.foreign[gid] = {"topic": topic, "node": f"{info.node_namespace.rstrip('/')}/{info.node_name}",
-                                     "messages": 0}
+                if gid in self.foreign:
+                    self._name_foreign(gid, info)
+                    continue
+                self.foreign[gid] = {"topic": topic, "node": _node_of(info) or UNNAMED, "messages": 0}
                 self.get_logger().warning(f"foreign publisher on {topic}: {self.foreign[gid]['node']} ({gid}), not "
                                           "announced in this run's ready handshake; its messages are refused")
                 # the inputs read over DDS count what they refuse themselves (within the process, composed, the
@@ -254,12 +267,28 @@ class PlantNode(F18Node):
                 if gid != own:
                     self._count_foreign(topic, gid)
 
+    def _name_foreign(self, gid: str, info: Any) -> None:
+        """A foreign publisher first seen before its participant's node names arrived (the graph then reports
+        _NODE_NAME_UNKNOWN_): named once they do."""
+        entry, node = self.foreign[gid], _node_of(info)
+        if node is not None and entry["node"] == UNNAMED:
+            entry["node"] = node
+            self.get_logger().warning(f"foreign publisher {gid} on {entry['topic']} is node {node}")
+
+    def _rename_foreign(self) -> None:
+        """The last look for the names of the foreign publishers still unnamed, before the run's end is reported."""
+        for topic in {e["topic"] for e in self.foreign.values() if e["node"] == UNNAMED}:
+            for info in self.get_publishers_info_by_topic(topic):
+                gid = identity.gid_hex(info.endpoint_gid)
+                if gid in self.foreign:
+                    self._name_foreign(gid, info)
+
     def _on_refused(self, topic: str, gid: str, n: int) -> None:
         super()._on_refused(topic, gid, n)
         self._count_foreign(topic, gid)
 
     def _count_foreign(self, topic: str, gid: str) -> None:
-        entry = self.foreign.setdefault(gid, {"topic": topic, "node": "?", "messages": 0})
+        entry = self.foreign.setdefault(gid, {"topic": topic, "node": UNNAMED, "messages": 0})
         entry["messages"] += 1
         total = sum(e["messages"] for e in self.foreign.values())
         if total > self.max_foreign and self.end_state is None and self.started:
@@ -444,10 +473,11 @@ class PlantNode(F18Node):
         s = itf.TOPICS["run_status"][0]()
         body = {"state": state, "reason": reason, "k": self.stepper.k, "t_s": self.stepper.k * self.dt_s,
                 "run": self.scenario.name, "mode": "real_time" if self.rt_factor else "lockstep"}
-        body["foreign"] = self.foreign_summary()
         if state in ("COMPLETED", "ABORTED"):
+            self._rename_foreign()
             body["loop_stats"] = self.stats.summary(time.monotonic() - self._t0_wall if self.started else 0.0,
                                                     self.stepper.k * self.dt_s, self.rt_factor)
+        body["foreign"] = self.foreign_summary()
         s.data = json.dumps(body)
         self.pub_status.publish(s)
 
