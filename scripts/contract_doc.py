@@ -74,8 +74,8 @@ that falls behind should answer the newest state and drop the stale ones, as our
 
 ## The ready handshake, and who may drive the loop
 
-Every node says `ready` once, on the `ready` topic (status QoS), with a JSON body naming its role and the GID of each
-of its publishers by full topic name:
+Every node says `ready` on the `ready` topic (status QoS), with a JSON body naming its role and the GID of each of
+its publishers by full topic name:
 
 ```json
 {"role": "inner", "publishers": {"/f18/surface_cmd": "010f78fd5a5889ad0000000000001403"}}
@@ -84,8 +84,26 @@ of its publishers by full topic name:
 It says it when (1) each of its subscriptions has matched its publisher, (2) each of its lockstep publishers has
 matched the readers the graph shows (the plant and the recorder read every command), and (3) if it checks who sends
 its inputs (ours do), it has seen the ready of every role whose topics it reads (the plant announces itself first,
-at start-up). The plant starts the run
-on the ready of reference, outer, inner and recorder, after a settle time of 0.3 s.
+at start-up). The plant starts the run on the ready of reference, outer, inner and recorder, after a settle time of
+0.3 s: a reader that has matched its writer may not be matched by the writer yet, and a writer sends its first
+messages past a reader it has not matched.
+
+A node may say more, and then the run starts without the settle time once every writer has matched every reader of
+the run (ours say it; `f18_sil.ros.identity.endpoint_matching` makes it): `readers`, the GIDs of the readers of its
+DDS participant on each lockstep topic it reads, with `readers_complete` once its graph shows all of its own;
+`writers`, for each of its lockstep publishers, how many readers it has matched and the GIDs of the QoS-compatible
+readers its graph knows. It says `ready` again whenever these change, until the run starts:
+
+```json
+{"role": "inner", "publishers": {"/f18/surface_cmd": "010f78fd5a5889ad0000000000001403"},
+ "readers": {"/f18/state": ["010f78fd5a5889ad0000000000000e04", "010f78fd5a5889ad0000000000000f04"]},
+ "readers_complete": true,
+ "writers": {"/f18/surface_cmd": {"matched": 3, "known": ["010f78fd...", "010f78fd...", "010f78fd..."]}}}
+```
+
+The plant starts once, for every reader any role reported, the writer of its topic knows it and has matched at
+least as many readers as it knows; without these reports from every role (a node that does not give them) it waits
+the settle time, and its RUNNING status says which report was missing.
 
 The GID is the publisher's 16-byte rmw GID as 32 hex digits: `rclcpp::PublisherBase::get_gid()` in C++,
 `rmw_get_gid_for_publisher` in C, `f18_sil.ros.identity.publisher_gid(publisher)` in Python (rclpy 7.1 has no call

@@ -211,6 +211,15 @@ class Publishers:
     def known(self, topic: str) -> bool:
         return topic in self.gids
 
+    def speaks_for(self, role: str, body: dict[str, Any]) -> bool:
+        """Whether a ready ``body`` may come from the node whose publishers were announced for ``role``: each
+        publisher it names on a topic of the role is the one announced there (the recorder's role has no such
+        topic: any body of it passes)."""
+        pubs = body.get("publishers")
+        if not isinstance(pubs, dict):
+            return False
+        return all(self.gids.get(t) == g for t, g in pubs.items() if isinstance(t, str) and announced_role(t) == role)
+
     def verdict(self, topic: str, gid: str | None) -> str:
         """What a reader does with a message of ``topic`` from ``gid`` (None: its publisher unknown): "accept" (the
         announced publisher), "hold" (nobody announced for the topic yet and the run has not started: the
@@ -308,9 +317,113 @@ class VerifiedSubscription:
             self.reader = None
 
 
-def announcement(role: str, node: Any, publishers: list[Any]) -> dict[str, Any]:
-    """The body of a ready message: the role, and the GID of each of its publishers by full topic name."""
+def announcement(role: str, node: Any, publishers: list[Any], matching: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The body of a ready message: the role, and the GID of each of its publishers by full topic name; with
+    ``matching`` (:func:`endpoint_matching`), what its endpoints have matched."""
     body: dict[str, Any] = {"role": role}
     if not unavailable():
         body["publishers"] = {full_topic(node, getattr(p, "pub", p).topic_name): publisher_gid(p) for p in publishers}
+        if matching is not None:
+            body.update(matching)
     return body
+
+
+# -- the start without a settle time ---------------------------------------------------------------------------
+# Discovery matches the two ends of a topic separately: a reader that has matched its writer (and says ready) may
+# not be known to the writer yet, and a VOLATILE writer sends its first samples past a reader it has not matched.
+# The plant used to wait a settle time (0.3 s) once everybody said ready. With the matching reports below it
+# starts as soon as every writer of the run has matched every reader of the run, each named by its GID: each node
+# reports its readers (its own participant's, as its graph shows them) and, for each of its writers, how many
+# readers it has matched and which ones its graph knows. A writer whose graph knows every reader of the run, and
+# has matched at least as many readers as it knows, has matched them all. Without a report from every role (a
+# node of another version, a user's node), the settle time stays.
+
+def as_seen(qos: Any) -> Any:
+    """A profile as the graph reports an endpoint of it (infinite durations named so, liveliness automatic)."""
+    from rclpy.duration import Infinite
+    from rclpy.qos import LivelinessPolicy, QoSProfile
+
+    return QoSProfile(history=qos.history, depth=qos.depth, reliability=qos.reliability, durability=qos.durability,
+                      deadline=Infinite, lifespan=Infinite, liveliness=LivelinessPolicy.AUTOMATIC,
+                      liveliness_lease_duration=Infinite)
+
+
+_LOCKSTEP_AS_SEEN = as_seen(itf.LOCKSTEP_QOS)
+
+
+def participant_of(gid: str) -> str:
+    """The participant part of an endpoint GID (its GUID prefix: the first 12 of the 16 bytes)."""
+    return gid[:24]
+
+
+def endpoint_matching(node: Any, participant: str, reads: dict[str, int], writers: list[Any]) -> dict[str, Any]:
+    """What a node's endpoints have matched, for its ready message. ``reads``: full topic -> the number of DDS
+    readers the node made on it; ``writers``: its VOLATILE publishers (the loop's). ``readers``: full topic -> the
+    GIDs of the readers of the node's participant on it, and ``readers_complete`` once the graph shows at least the
+    node's own on every topic; ``writers``: full topic -> {"matched": readers matched, "known": the GIDs of the
+    QoS-compatible readers the node's graph knows}."""
+    from rclpy.qos import QoSCompatibility, qos_check_compatible
+
+    readers, complete = {}, True
+    for topic, n in reads.items():
+        # a reader of ours that the loop's writer cannot match (rclpy's /clock reader, say, were it incompatible)
+        # is not waited for
+        gids = sorted(g for i in node.get_subscriptions_info_by_topic(topic)
+                      if participant_of(g := gid_hex(i.endpoint_gid)) == participant
+                      and qos_check_compatible(_LOCKSTEP_AS_SEEN, i.qos_profile)[0] != QoSCompatibility.ERROR)
+        readers[topic] = gids
+        complete = complete and len(gids) >= n
+    out: dict[str, Any] = {"readers": readers, "readers_complete": complete, "writers": {}}
+    for p in writers:
+        pub = getattr(p, "pub", p)
+        known = compatible_readers(node, pub)
+        out["writers"][full_topic(node, pub.topic_name)] = {"matched": pub.get_subscription_count(),
+                                                            "known": sorted(known or [])}
+    return out
+
+
+def compatible_readers(node: Any, pub: Any) -> list[str] | None:
+    """The GIDs of the readers on ``pub``'s topic that the node's graph knows and that ``pub`` can match (of its
+    type, a compatible QoS), or None while the graph does not show ``pub`` itself. Both QoS profiles as the graph
+    reports them: rclpy's profile of
+    its own publisher says "default" for an infinite deadline and lease where the graph says "infinite", and
+    qos_check_compatible calls that pair incompatible."""
+    from rclpy.qos import QoSCompatibility, qos_check_compatible
+
+    pub = getattr(pub, "pub", pub)
+    gid = publisher_gid(pub)
+    mine = [i for i in node.get_publishers_info_by_topic(pub.topic_name) if gid_hex(i.endpoint_gid) == gid]
+    if not mine:
+        return None
+    offered, typ = mine[0].qos_profile, mine[0].topic_type
+    return [gid_hex(i.endpoint_gid) for i in node.get_subscriptions_info_by_topic(pub.topic_name)
+            if i.topic_type == typ and qos_check_compatible(offered, i.qos_profile)[0] != QoSCompatibility.ERROR]
+
+
+def unmatched(bodies: dict[str, dict[str, Any]], roles: set[str], own: dict[str, Any]) -> str:
+    """What keeps the run from starting at once: "" when every reader the ready ``bodies`` of ``roles`` report is
+    matched by the writer of its topic (``own``: the plant's writers, as :func:`endpoint_matching` reports them,
+    the other roles' from their bodies), else the first reader or report missing."""
+    expected: dict[str, set[str]] = {}
+    writers: dict[str, Any] = {}
+    for role in sorted(roles):
+        body = bodies.get(role) or {}
+        readers = body.get("readers")
+        if not body.get("readers_complete") or not isinstance(readers, dict):
+            return f"{role} reported no readers"
+        for topic, gids in readers.items():
+            expected.setdefault(str(topic), set()).update(str(g) for g in gids if isinstance(g, str))
+        reported = body.get("writers")
+        if isinstance(reported, dict):
+            writers.update({t: w for t, w in reported.items() if announced_role(t) == role})
+    writers.update(own)
+    for topic, gids in sorted(expected.items()):
+        w = writers.get(topic)
+        if not isinstance(w, dict) or not isinstance(w.get("known"), list) or not isinstance(w.get("matched"), int):
+            return f"no report of the writer of {topic}"
+        known = set(w["known"])
+        if not gids <= known:
+            return f"the writer of {topic} does not know {sorted(gids - known)[0]} yet"
+        if w["matched"] < len(known):
+            return f"the writer of {topic} has matched {w['matched']} of the {len(known)} readers it knows"
+    return ""

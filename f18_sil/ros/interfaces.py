@@ -97,8 +97,8 @@ TOPICS: dict[str, tuple[type, QoSProfile, str, str, str]] = {
                     "deflections from trim [rad]: aileron, rudder, stabilator"),
     "run_status": (String, STATUS_QOS, "plant", "event", "JSON end state: RUNNING, COMPLETED, ABORTED"),
     "ready": (String, STATUS_QOS, "every node", "event",
-              "JSON {role, publishers: {topic: GID}}: the node's endpoints are all matched; its publishers, the only "
-              "ones its readers accept (f18_sil.ros.identity)"),
+              "JSON {role, publishers: {topic: GID}, readers, writers}: the node's endpoints are all matched; its "
+              "publishers, the only ones its readers accept, and what its endpoints matched (f18_sil.ros.identity)"),
 }
 
 #: what each node reads (its lockstep inputs and the events it waits on); what it writes is in TOPICS

@@ -98,10 +98,11 @@ class RecorderNode(Node):
         # GID at the cost of one take (the recorder is off the loop's critical path, so it needs neither an
         # executor callback per message nor a second reader, as the loop's nodes do: f18_sil.ros.identity)
         self._readers: list[tuple[str, Any, Any]] = []  # (full topic, GidReader, record function)
+        self._lockstep_reads: dict[str, int] = {}  # full topic -> its GID readers, for the ready's matching report
         self._held: list[tuple[str, str, bytes, Any]] = []  # from a publisher not announced yet
         self.announced.listeners.append(self._release)
         self.ready_pub = self.create_publisher(itf.TOPICS["ready"][0], "ready", itf.STATUS_QOS)
-        self._ready_timer = self.create_timer(0.05, self._announce,
+        self._ready_timer = self.create_timer(0.01, self._announce,
                                               clock=RclClock(clock_type=ClockType.STEADY_TIME))
         ns = self.get_namespace().rstrip("/")
         schemas: dict[str, int] = {}
@@ -121,6 +122,8 @@ class RecorderNode(Node):
             elif not identity.unavailable():
                 reader = identity.GidReader(self, typ, topic, qos)
                 self._readers.append((full, reader, handler))
+                if qos is itf.LOCKSTEP_QOS:  # a VOLATILE topic: its writer must match this reader before the run
+                    self._lockstep_reads[full] = 1
                 self._subs.append(reader)
             else:
                 self._subs.append(self.create_subscription(typ, topic, handler, qos, raw=True))
@@ -193,8 +196,14 @@ class RecorderNode(Node):
         if self.view_wait and self.view is not None and not self.view.listener.subscribed.is_set():
             return  # launch --foxglove-wait: the run starts when somebody watches
         if known and all(sub.get_publisher_count() >= 1 for sub in self._subs):
+            matching = None
+            if self._readers:  # what the plant checks before it starts (f18_sil.ros.identity.unmatched)
+                participant = identity.participant_of(identity.publisher_gid(self.ready_pub))
+                matching = identity.endpoint_matching(self, participant, self._lockstep_reads, [])
+                if not matching["readers_complete"]:
+                    return  # its own readers not on its graph yet: looked at again at the next tick
             msg = itf.TOPICS["ready"][0]()
-            msg.data = json.dumps(identity.announcement("recorder", self, [self.ready_pub]))
+            msg.data = json.dumps(identity.announcement("recorder", self, [self.ready_pub], matching))
             self.ready_pub.publish(msg)
             self._ready_timer.cancel()
 

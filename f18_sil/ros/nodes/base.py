@@ -65,6 +65,10 @@ class F18Node(Node):
         # who may drive this node: the publishers announced on ready (f18_sil.ros.identity)
         self.announced = identity.Publishers()
         self.ready_roles: set[str] = set()
+        self.ready_bodies: dict[str, dict[str, Any]] = {}  # role -> its last ready message
+        self._participant: str | None = None  # the GUID prefix of this node's DDS participant
+        self._said_ready = False
+        self._reported: dict[str, Any] | None = None  # the matching of the last ready said
         self.refused_total = 0
         self._ready_pub = self._pub("ready")
         self.create_subscription(itf.TOPICS["ready"][0], "ready", self._on_ready, itf.STATUS_QOS)
@@ -91,11 +95,18 @@ class F18Node(Node):
         """Every lockstep writer has matched every QoS-compatible reader the ROS graph knows on its topic. Discovery
         matches the two sides separately: a reader that sees the writer (and says ``ready``) may not be seen by the
         writer yet, and a VOLATILE writer would send its first samples past it (seen with two launches starting at
-        once). An incompatible reader (a tool asking for TRANSIENT_LOCAL, say) never matches and is not waited for."""
+        once). An incompatible reader (a tool asking for TRANSIENT_LOCAL, or of another type) never matches and is
+        not waited for."""
         for p in self._outputs:
-            readers = [i for i in self.get_subscriptions_info_by_topic(p.topic_name)
-                       if qos_check_compatible(p.qos_profile, i.qos_profile)[0] != QoSCompatibility.ERROR]
-            if p.get_subscription_count() < len(readers):
+            if identity.unavailable():  # without its GID, a publisher's own profile as the graph reports it
+                typ = f"{p.msg_type.__module__.split('.')[0]}/msg/{p.msg_type.__name__}"
+                readers: list[Any] | None = [
+                    i for i in self.get_subscriptions_info_by_topic(p.topic_name)
+                    if i.topic_type == typ and qos_check_compatible(identity.as_seen(p.qos_profile), i.qos_profile)[0]
+                    != QoSCompatibility.ERROR]
+            else:
+                readers = identity.compatible_readers(self, p)
+            if readers is None or p.get_subscription_count() < len(readers):
                 return False
         return True
 
@@ -117,8 +128,11 @@ class F18Node(Node):
         except ValueError:
             return
         if isinstance(body, dict):
-            self.ready_roles.add(str(body.get("role", "?")))
+            role = str(body.get("role", "?"))
+            self.ready_roles.add(role)
             self.announced.announce(body)
+            if self.announced.speaks_for(role, body):  # not a node claiming another's role
+                self.ready_bodies[role] = body
 
     def _on_refused(self, topic: str, gid: str, n: int) -> None:
         """A loop message from a publisher not announced in this run: refused, counted, logged (the first of each
@@ -142,19 +156,44 @@ class F18Node(Node):
         subs = [*self._inputs, *([self._status_sub] if self.role != "plant" else [])]
         return identity.unavailable() != "" or all(self.announced.known(s.topic) for s in subs)
 
+    def matching(self) -> dict[str, Any] | None:
+        """What this node's loop endpoints have matched (:func:`f18_sil.ros.identity.endpoint_matching`), or None
+        without publisher identities."""
+        if identity.unavailable():
+            return None
+        if self._participant is None:
+            self._participant = identity.participant_of(identity.publisher_gid(self._ready_pub))
+        reads: dict[str, int] = {}
+        for s in self._inputs:
+            if isinstance(s, identity.VerifiedSubscription):  # its raw subscription and, checked, its GID reader
+                reads[s.topic] = reads.get(s.topic, 0) + (2 if s.checked else 1)
+        return identity.endpoint_matching(self, self._participant, reads, self._outputs)
+
     def announce_ready(self) -> None:
         msg = itf.TOPICS["ready"][0]()
-        msg.data = json.dumps(identity.announcement(self.role, self, self._all_pubs))
+        self._reported = self.matching()
+        msg.data = json.dumps(identity.announcement(self.role, self, self._all_pubs, self._reported))
         self._ready_pub.publish(msg)
+        self._said_ready = True
+
+    def reannounce(self) -> None:
+        """Before the run starts: say ``ready`` again when what the endpoints have matched has changed (the plant
+        starts once every writer has matched every reader of the run: f18_sil.ros.identity)."""
+        if self._said_ready and not self.announced.frozen and self.matching() != self._reported:
+            self.announce_ready()
 
     def _announce(self) -> None:
         """Say ``ready`` (with the GID of every publisher of this node) once every input has matched its publisher
         and knows it from its announcement, and every writer has matched its readers (the plant starts on
-        everybody's ready)."""
-        if (self._inputs and all(s.get_publisher_count() >= 1 for s in self._inputs) and self._writers_matched()
+        everybody's ready); then again as its endpoints match more, until the run starts."""
+        if self._said_ready:
+            if self.announced.frozen:
+                self._ready_timer.cancel()
+            else:
+                self.reannounce()
+        elif (self._inputs and all(s.get_publisher_count() >= 1 for s in self._inputs) and self._writers_matched()
                 and self._inputs_known()):
             self.announce_ready()
-            self._ready_timer.cancel()
 
     def destroy_node(self) -> None:
         for s in [*self._inputs, *([self._status_sub] if hasattr(self, "_status_sub") else [])]:

@@ -117,6 +117,7 @@ class PlantNode(F18Node):
         self._next_scan = 0.0
         self.announce_ready()  # the controllers wait for the plant's publishers before they say ready
         self._t_ready: float | None = None
+        self._unmatched = ""  # what kept the run from starting before the settle time, if it waited for it
         # an outer step whose /clock, odom and imu wait: (k, x, the deflections in force over the step to k)
         self._clock_due: tuple[int, np.ndarray, np.ndarray] | None = None
         self.barrier = CommandBarrier(self.sched, self.max_held_steps)
@@ -134,7 +135,8 @@ class PlantNode(F18Node):
             self._write_progress(time.monotonic())
 
     # -- start-up and liveness (steady clock) ---------------------------------------------------------------------
-    SETTLE_S = 0.3  # after everybody's reader side matched, let the writer sides finish matching too
+    SETTLE_S = 0.3  # after everybody's reader side matched, the writer sides' time to match too, when the ready
+    # messages do not report what they matched (f18_sil.ros.identity.unmatched)
     START_POLL_S = 0.01  # how often the graph is looked at before the run starts
 
     def _learn_output_codecs(self) -> None:
@@ -168,7 +170,12 @@ class PlantNode(F18Node):
             self._t_ready = time.monotonic()
             self._learn_output_codecs()  # within the settle
         # composed, within the process (f18_sil.ros.intra): the loop's readers need no DDS match, and no settle
-        return self.intra is not None or time.monotonic() - self._t_ready >= self.SETTLE_S
+        if self.intra is not None:
+            return True
+        # every writer of the run has matched every reader of the run, each by its GID: no settle needed
+        own = self.matching()
+        self._unmatched = identity.unmatched(self.ready_bodies, need, own["writers"]) if own else "no identities"
+        return not self._unmatched or time.monotonic() - self._t_ready >= self.SETTLE_S
 
     def finish_stopped(self) -> None:
         """SIGINT/SIGTERM to this process mid-run: ABORTED on the record, with the launcher's reason."""
@@ -198,6 +205,7 @@ class PlantNode(F18Node):
             self.finish_stopped()
             return
         if not self.started:
+            self.reannounce()  # the plant's own readers, as its graph comes to show them
             if self.announced.conflicts:
                 self._finish("ABORTED", "refused to start: " + "; ".join(self.announced.conflicts)
                              + " (another node on this ROS domain claims a role of this run)")
@@ -206,7 +214,9 @@ class PlantNode(F18Node):
                 self.started = True
                 self._start_poll.cancel()
                 self._t_last_progress = now
-                self._status("RUNNING", "graph connected"
+                how = (f" after the settle time of {self.SETTLE_S} s ({self._unmatched})" if self._unmatched
+                       else " (every writer has matched every reader)" if self.intra is None else "")
+                self._status("RUNNING", "graph connected" + how
                              + (f", real time x{self.rt_factor:g}" if self.rt_factor else ", lockstep"))
                 self._t0_wall = time.monotonic()
                 if self._first_step() and self.rt_factor == 0.0:
