@@ -29,7 +29,8 @@ import threading
 from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass
-from operator import attrgetter
+from itertools import repeat
+from operator import attrgetter, is_
 from pathlib import Path
 from typing import Any
 
@@ -446,9 +447,10 @@ def wants_codecs(expected_counts: dict[str, int]) -> bool:
     return bool(wanted) and sum(wanted) >= WIRE_IMPORT_MIN_MESSAGES
 
 
-def warm_readers() -> None:
+def warm_readers(block_rows: dict[str, tuple[int, ...]] | None = None) -> None:
     """What :func:`read_bag` imports and the codecs it builds, done ahead of it (``f18-sil launch`` does this while
-    its run goes on). Without rclpy, only mcap_ros2's decoder."""
+    its run goes on). ``block_rows``: topic -> the row counts of its blocks in the bag to come, whose layouts are
+    learnt now (for the process: f18_sil.ros.wire.BlockWire.learn). Without rclpy, only mcap_ros2's decoder."""
     from mcap_ros2.decoder import DecoderFactory  # noqa: F401 - imported for the read to come
 
     try:
@@ -457,6 +459,11 @@ def warm_readers() -> None:
         return
     for rel in wire.STAMPED_TOPICS:
         _topic_codec(wire, rel)
+    for rel, rows in (block_rows or {}).items():
+        codec = wire.topic_codec(rel)
+        for n in rows:
+            if n and isinstance(codec, wire.BlockWire) and not codec.labelled:
+                codec.learn(n)
 
 
 def _decoded_by_channel(s: Scan, codecs: dict[int, Any], learnt: dict[int, int]) -> dict[int, list[Any]]:
@@ -560,7 +567,7 @@ def _contents(s: Scan, namespace: str) -> BagContents:
         # a topic of one channel whose every message its codec read is taken whole (the same rows, in the same
         # order, as message by message); the others message by message, in file order
         bulk = frozenset(cid for cid, reads in batch.items()
-                         if per_topic[s.channels[cid].topic] == 1 and all(r is not None for r in reads))
+                         if per_topic[s.channels[cid].topic] == 1 and not any(map(is_, reads, repeat(None))))
         for cid in bulk:
             t, reads = s.channels[cid].topic, batch[cid]
             counts[t] += len(reads)

@@ -711,7 +711,8 @@ def cmd_launch(args: Any) -> int:
                 # in lockstep only: a run in real time must not share its cores with an import
                 bar = RunProgress(setup, getattr(args, "quiet", False),
                                   on_start=None if args.real_time else functools.partial(
-                                      _import_meanwhile, not args.no_plots, setup.manifest["expected_counts"]))
+                                      _import_meanwhile, not args.no_plots, setup.manifest["expected_counts"],
+                                      _block_rows(scen)))
                 try:
                     if args.composed:
                         ending = _run_composed_process(setup, domain, args, rt_priority, intr, bar)
@@ -727,11 +728,21 @@ def cmd_launch(args: Any) -> int:
         return _report(setup, ending, wall, args, scen)
 
 
-def _import_meanwhile(plots: bool, expected_counts: dict[str, int]) -> None:
+def _block_rows(scen: sc.Scenario) -> dict[str, tuple[int, ...]]:
+    """The row counts of the state and reference blocks a run of ``scen`` publishes (their layouts learnt ahead)."""
+    from f18_sil.core.closed_loop import schedule_of
+
+    sched = schedule_of(scen.config)
+    return {"state": sched.state_block_rows(), "reference": sched.reference_block_rows()}
+
+
+def _import_meanwhile(plots: bool, expected_counts: dict[str, int],
+                      block_rows: dict[str, tuple[int, ...]] | None = None) -> None:
     """What the report after the run needs, prepared in a thread while a lockstep run starts and goes on, from the
     plant's first report on (set up: the handshake that follows leaves the cores idle; before, the node processes'
     start-up has every core): for a bag the nodes' codecs will read, the reader's imports and the codecs
-    (:func:`f18_sil.bag.warm_readers`, about 0.5 s of CPU) and, with figures, matplotlib's import (about 0.4 s);
+    (:func:`f18_sil.bag.warm_readers`, about 0.5 s of CPU, the layouts of the run's blocks among them) and, with
+    figures, matplotlib's import (about 0.4 s);
     the report waits for the thread. A failure here is left to the report's own import to raise."""
     import importlib
     import threading
@@ -740,7 +751,7 @@ def _import_meanwhile(plots: bool, expected_counts: dict[str, int]) -> None:
         with contextlib.suppress(Exception):
             bag = importlib.import_module("f18_sil.bag")
             if bag.wants_codecs(expected_counts):
-                bag.warm_readers()
+                bag.warm_readers(block_rows)
         if plots:
             with contextlib.suppress(Exception):
                 importlib.import_module("f18_sil.plots")

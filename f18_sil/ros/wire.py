@@ -25,6 +25,7 @@ import math
 import os
 import struct
 import sys
+import threading
 from collections.abc import Iterator
 
 import numpy as np
@@ -188,6 +189,8 @@ class StampedWire:
                 + np.ascontiguousarray(a[:, 8:12]).view("<u4")[:, 0])
         values = [np.ascontiguousarray(a[:, o:o + 8]).view("<f8")[:, 0].tolist() for o in self.offsets]
         rows = list(zip(*values)) if values else [()] * len(idx)
+        if len(idx) == len(raws) and ok.all():  # every message in this layout (a bag of this version's nodes)
+            return list(zip(t_ns.tolist(), rows))
         for j, (i, t, good) in enumerate(zip(idx, t_ns.tolist(), ok.tolist())):
             if good:
                 out[i] = (t, rows[j])
@@ -265,6 +268,11 @@ def _cut(spans: list[tuple[int, int]], holes: list[tuple[int, int]]) -> list[tup
     return out
 
 
+#: (kind, labelled, rows) -> a block layout learnt from rclpy's serializer (BlockWire.learn), for the process
+_LAYOUTS: dict[tuple[str, bool, int], tuple[tuple[bytes, list[tuple[int, int]], list[bytes]], int]] = {}
+_LAYOUTS_LOCK = threading.Lock()
+
+
 class BlockWire:
     """A block of rows (std_msgs/Float64MultiArray with the two-dimensional layout of
     :func:`f18_sil.ros.interfaces.block_array`). The float64 data ends the message, so a block of n rows is a fixed
@@ -283,11 +291,22 @@ class BlockWire:
                 self.learn(n)
 
     def learn(self, n: int) -> None:
-        """Learn the layout of blocks of ``n`` rows (once per n; a few ms)."""
+        """Learn the layout of blocks of ``n`` rows (once per n and process: a few ms; every codec of the topic
+        shares it)."""
         if n in self._by_rows:
             return
         if self.labelled and n != 1:
             raise ValueError(f"{self.kind}: a labelled array holds one row, not {n}")
+        key = (self.kind, self.labelled, n)
+        with _LAYOUTS_LOCK:
+            if key not in _LAYOUTS:
+                _LAYOUTS[key] = self._layout(n)
+            layout, size = _LAYOUTS[key]
+        self._by_rows[n] = layout
+        self._rows_by_size[size] = n
+
+    def _layout(self, n: int) -> tuple[tuple[bytes, list[tuple[int, int]], list[bytes]], int]:
+        """(prefix with its padding zeroed, the prefix's significant spans, their bytes), and a block's size."""
         probe = np.arange(n * self.m, dtype=float).reshape(n, self.m) + 0.5
         t = serialize_message(self._message(probe))
         body = probe.astype("<f8").tobytes()
@@ -297,8 +316,7 @@ class BlockWire:
         end, spans = significant(t, Float64MultiArray, 0, p)
         if end != len(t):
             raise RuntimeError(f"{self.kind}: bytes past the rows in the CDR template")
-        self._by_rows[n] = (_zero_padding(t, spans, 0, p), spans, [t[s:e] for s, e in spans])
-        self._rows_by_size[len(t)] = n
+        return (_zero_padding(t, spans, 0, p), spans, [t[s:e] for s, e in spans]), len(t)
 
     def _message(self, rows: np.ndarray) -> Float64MultiArray:
         return itf.labelled_array(self.kind, list(rows[0])) if self.labelled else itf.block_array(self.kind, rows)

@@ -223,3 +223,27 @@ def test_decoding_many_at_once_gives_what_decoding_each_gives(kind, data):
             assert a.tobytes() == b.tobytes() and a.shape == b.shape
         else:
             assert a[0] == b[0] and np.array(a[1]).tobytes() == np.array(b[1]).tobytes()  # nan bits too
+
+
+def test_a_block_layout_learnt_once_serves_every_codec_of_the_topic(monkeypatch):
+    """BlockWire.learn keeps a layout for the process (f18_sil.ros.wire._LAYOUTS): a second codec takes it without
+    probing rclpy's serializer again, and encodes and decodes as a codec that probed it itself."""
+    from f18_sil.ros import wire as w
+
+    monkeypatch.setattr(w, "_LAYOUTS", {})
+    probes = []
+    real = w.BlockWire._layout
+    monkeypatch.setattr(w.BlockWire, "_layout", lambda self, n: probes.append(n) or real(self, n))
+    first, second = w.BlockWire("state"), w.BlockWire("state")
+    first.learn(3)
+    second.learn(3)
+    assert probes == [3]
+    monkeypatch.setattr(w, "_LAYOUTS", {})
+    fresh = w.BlockWire("state")
+    fresh.learn(3)
+    assert probes == [3, 3]
+    rows = np.arange(3 * 18, dtype=float).reshape(3, 18) - 7.25
+    raw = fresh.encode(rows)
+    assert second.encode(rows) == raw == serialize_message(itf.block_array("state", rows))
+    assert second.decode(raw).tobytes() == fresh.decode(raw).tobytes() == rows.tobytes()
+    assert w.BlockWire("reference")._by_rows == {}  # another topic's layouts are its own
