@@ -40,6 +40,31 @@ STOPPED_S = 0.5  # a node stopped (SIGSTOP, state T) this long is a hung node: t
 DOMAIN_IDS = range(1, 102)  # 0 is the default domain others use; 101 is the last id valid with the default ports
 
 
+#: The Fast DDS participant profile of a launch's processes (unless the user names one): 30 initial announcements
+#: 100 ms apart instead of 5. A launch starts five participants over one to two seconds on two cores; one whose
+#: five announcements came before another's receiver listened was found only at the next periodic one, 3 s later
+#: (3 of 20 launches of 0.1 s waited 3 s in the handshake; none of 40 with this profile: docs/PERFORMANCE.md).
+DISCOVERY_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <participant profile_name="f18_sil_launch" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <initialAnnouncements>
+              <count>30</count>
+              <period><sec>0</sec><nanosec>100000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>
+"""
+PROFILE_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")  # Fast DDS 2.x, 3.x
+
+
 @dataclass
 class RunSetup:
     run_id: str
@@ -93,6 +118,7 @@ def prepare_run(scen: sc.Scenario, bag_root: Path, run_id: str | None = None, co
             "start_timeout_s": float((node_params or {}).get("start_timeout_s", 60.0)),
         }
         mf.write_text(yaml.safe_dump(manifest, sort_keys=False))
+        (work / "fastdds_profile.xml").write_text(DISCOVERY_PROFILE)
     except OSError as exc:  # a full disk: what this call created is removed again, nothing is left half-written
         _remove_work_dir(work)
         with contextlib.suppress(OSError):
@@ -130,6 +156,15 @@ def child_env(domain_id: int) -> dict[str, str]:
     env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
     own_process(env)  # the nodes' (what the command has set already, when it is one)
     return env
+
+
+def discovery_env(setup: RunSetup) -> dict[str, str]:
+    """The environment that gives a launch's processes :data:`DISCOVERY_PROFILE`, or nothing when the user names a
+    Fast DDS profile of their own (theirs is kept)."""
+    if any(os.environ.get(v) for v in PROFILE_VARS):
+        return {}
+    path = str(setup.work_dir / "fastdds_profile.xml")
+    return {v: path for v in PROFILE_VARS}
 
 
 def _script(name: str) -> list[str]:
@@ -439,7 +474,7 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
     """Start the five processes (the roles in ``group`` share one; a role of ``swaps.nodes`` runs the user's entry
     point, one of ``swaps.external`` is not started: the user starts it), watch them, end the run in order."""
     env = dict(child_env(domain_id), F18_ABORT_FILE=str(setup.work_dir / "abort_reason"),
-               F18_PROGRESS_FILE=str(setup.work_dir / "progress"))
+               F18_PROGRESS_FILE=str(setup.work_dir / "progress"), **discovery_env(setup))
     intr = intr or Interrupts()
     procs: dict[str, subprocess.Popen] = {}
     names: dict[str, str] = {}
@@ -585,9 +620,10 @@ def external_instructions(role: str, setup: RunSetup, domain: int) -> str:
 
     start = int(setup.manifest.get("start_timeout_s", 60))
     return (f"external {role}: the launcher waits for your node (docs/NODE_CONTRACT.md); start it on this run's "
-            f"domain with its parameters:\n  ROS_DOMAIN_ID={domain} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST <your "
-            f"node> {shlex.join(ros_args(setup, role))}\n  (the run ends ABORTED if it has not said ready within "
-            f"start_timeout_s = {start} s; --node-param start_timeout_s=S gives more)")
+            f"domain with its parameters:\n  ROS_DOMAIN_ID={domain} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST "
+            + "".join(f"{k}={shlex.quote(v)} " for k, v in discovery_env(setup).items())
+            + f"<your node> {shlex.join(ros_args(setup, role))}\n  (the run ends ABORTED if it has not said ready "
+            f"within start_timeout_s = {start} s; --node-param start_timeout_s=S gives more)")
 
 
 def parse_external_instructions(line: str) -> tuple[dict[str, str], list[str]] | None:
@@ -611,7 +647,8 @@ def parse_external_instructions(line: str) -> tuple[dict[str, str], list[str]] |
 def _run_composed_process(setup: RunSetup, domain: int, args: Any, rt_priority: int, intr: Interrupts,
                           progress: RunProgress | None = None) -> Ending:
     env = dict(child_env(domain), F18_ABORT_FILE=str(setup.work_dir / "abort_reason"),
-               F18_RT_PRIORITY=str(rt_priority), F18_PROGRESS_FILE=str(setup.work_dir / "progress"))
+               F18_RT_PRIORITY=str(rt_priority), F18_PROGRESS_FILE=str(setup.work_dir / "progress"),
+               **discovery_env(setup))
     cmd = [sys.executable, "-m", "f18_sil.ros.entry", "composed", str(setup.manifest_file), str(setup.params_file),
            str(args.real_time or 0.0), "dds" if getattr(args, "composed_over_dds", False) else "intra"]
     log_dir = setup.bag_dir / "logs"
@@ -654,7 +691,8 @@ def _finish_outputs(setup: RunSetup, status: dict[str, Any], metrics: dict[str, 
 
 def _remove_work_dir(work_dir: Path) -> None:
     """The launch's own hidden folder (created by prepare_run): its files, by name, then the folder if empty."""
-    for f in ("params.yaml", "manifest.yaml", "abort_reason", "abort_reason.tmp", "progress", "progress.tmp"):
+    for f in ("params.yaml", "manifest.yaml", "fastdds_profile.xml", "abort_reason", "abort_reason.tmp", "progress",
+              "progress.tmp"):
         with contextlib.suppress(OSError):
             (work_dir / f).unlink()
     with contextlib.suppress(OSError):
