@@ -101,9 +101,11 @@ readers its graph knows. It says `ready` again whenever these change, until the 
  "writers": {"/f18/surface_cmd": {"matched": 3, "known": ["010f78fd...", "010f78fd...", "010f78fd..."]}}}
 ```
 
-The plant starts once, for every reader any role reported, the writer of its topic knows it and has matched at
-least as many readers as it knows; without these reports from every role (a node that does not give them) it waits
-the settle time, and its RUNNING status says which report was missing.
+The plant starts once, for every reader any role reported (its own included), the writer of its topic knows it and
+has matched at least as many readers as it knows. With these reports from every role, a writer that has not matched
+a reader yet is waited for, at most 5 s (then the run starts, and the plant's log and RUNNING status name the
+reader); without them (a node that does not give them) the plant waits the settle time, and its RUNNING status says
+which report was missing.
 
 The GID is the publisher's 16-byte rmw GID as 32 hex digits: `rclcpp::PublisherBase::get_gid()` in C++,
 `rmw_get_gid_for_publisher` in C, `f18_sil.ros.identity.publisher_gid(publisher)` in Python (rclpy 7.1 has no call

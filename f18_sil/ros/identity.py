@@ -400,6 +400,14 @@ def compatible_readers(node: Any, pub: Any) -> list[str] | None:
             if i.topic_type == typ and qos_check_compatible(offered, i.qos_profile)[0] != QoSCompatibility.ERROR]
 
 
+def all_report(bodies: dict[str, dict[str, Any]], roles: set[str]) -> bool:
+    """Whether the ready ``bodies`` of every one of ``roles`` carry a matching report (:func:`endpoint_matching`):
+    then a reader not matched yet will be, and is waited for; a body without one (a node of another version, a
+    user's) leaves the settle time."""
+    return all(isinstance((bodies.get(r) or {}).get("readers"), dict)
+               and isinstance((bodies.get(r) or {}).get("writers"), dict) for r in roles)
+
+
 def unmatched(bodies: dict[str, dict[str, Any]], roles: set[str], own: dict[str, Any]) -> str:
     """What keeps the run from starting at once: "" when every reader the ready ``bodies`` of ``roles`` report is
     matched by the writer of its topic (``own``: the plant's writers, as :func:`endpoint_matching` reports them,

@@ -105,3 +105,17 @@ def test_speaks_for_accepts_only_the_announced_publishers_of_the_role():
     assert not p.speaks_for("inner", {"role": "inner"})  # no publishers named at all
     # the recorder's role publishes no loop topic: its ready passes on what it names (its ready publisher)
     assert p.speaks_for("recorder", {"role": "recorder", "publishers": {f"{NS}/ready": gid("recorder", 9)}})
+
+
+def test_only_a_run_whose_every_role_reports_waits_for_its_writers_instead_of_the_settle():
+    from f18_sil.ros.identity import all_report
+
+    b, _ = bodies()
+    b.pop("plant_readers")
+    b["plant"] = {"role": "plant", "readers": {}, "readers_complete": True, "writers": {}}
+    for body in b.values():
+        body.setdefault("writers", {})
+    assert all_report(b, ROLES | {"plant"})
+    b["outer"].pop("writers")  # a node that reports nothing (a user's): the settle time, not a wait
+    assert not all_report(b, ROLES | {"plant"})
+    assert not all_report({}, {"inner"})

@@ -118,6 +118,7 @@ class PlantNode(F18Node):
         self.announce_ready()  # the controllers wait for the plant's publishers before they say ready
         self._t_ready: float | None = None
         self._unmatched = ""  # what kept the run from starting before the settle time, if it waited for it
+        self._settled = 0.0  # how long after everybody was ready the run started without a full match
         # an outer step whose /clock, odom and imu wait: (k, x, the deflections in force over the step to k)
         self._clock_due: tuple[int, np.ndarray, np.ndarray] | None = None
         self.barrier = CommandBarrier(self.sched, self.max_held_steps)
@@ -137,6 +138,7 @@ class PlantNode(F18Node):
     # -- start-up and liveness (steady clock) ---------------------------------------------------------------------
     SETTLE_S = 0.3  # after everybody's reader side matched, the writer sides' time to match too, when the ready
     # messages do not report what they matched (f18_sil.ros.identity.unmatched)
+    MATCH_WAIT_S = 5.0  # when they do: the longest wait for a writer to match a reader it has not matched yet
     START_POLL_S = 0.01  # how often the graph is looked at before the run starts
 
     def _learn_output_codecs(self) -> None:
@@ -174,8 +176,23 @@ class PlantNode(F18Node):
             return True
         # every writer of the run has matched every reader of the run, each by its GID: no settle needed
         own = self.matching()
-        self._unmatched = identity.unmatched(self.ready_bodies, need, own["writers"]) if own else "no identities"
-        return not self._unmatched or time.monotonic() - self._t_ready >= self.SETTLE_S
+        # the plant's own readers (of the commands) as it sees them now, with everybody else's as reported
+        bodies = dict(self.ready_bodies, plant=dict(own or {}, writers={}))
+        self._unmatched = (identity.unmatched(bodies, need | {"plant"}, own["writers"]) if own is not None
+                           else "no identities")
+        if not self._unmatched:
+            return True
+        waited = time.monotonic() - self._t_ready
+        if own is not None and identity.all_report(bodies, need | {"plant"}):
+            # a writer has not matched a reader of the run yet: waited for, not settled past (bounded, then said)
+            if waited < self.MATCH_WAIT_S:
+                return False
+            self.get_logger().warning(f"starting after {self.MATCH_WAIT_S} s although {self._unmatched}: that "
+                                      "reader may miss the run's first messages")
+            self._settled = self.MATCH_WAIT_S
+            return True
+        self._settled = self.SETTLE_S
+        return waited >= self.SETTLE_S
 
     def finish_stopped(self) -> None:
         """SIGINT/SIGTERM to this process mid-run: ABORTED on the record, with the launcher's reason."""
@@ -214,7 +231,7 @@ class PlantNode(F18Node):
                 self.started = True
                 self._start_poll.cancel()
                 self._t_last_progress = now
-                how = (f" after the settle time of {self.SETTLE_S} s ({self._unmatched})" if self._unmatched
+                how = (f" after {self._settled} s ({self._unmatched})" if self._unmatched
                        else " (every writer has matched every reader)" if self.intra is None else "")
                 self._status("RUNNING", "graph connected" + how
                              + (f", real time x{self.rt_factor:g}" if self.rt_factor else ", lockstep"))
