@@ -222,7 +222,6 @@ class PlantNode(F18Node):
             self.finish_stopped()
             return
         if not self.started:
-            self.reannounce()  # the plant's own readers, as its graph comes to show them
             if self.announced.conflicts:
                 self._finish("ABORTED", "refused to start: " + "; ".join(self.announced.conflicts)
                              + " (another node on this ROS domain claims a role of this run)")
