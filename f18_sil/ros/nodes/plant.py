@@ -179,7 +179,7 @@ class PlantNode(F18Node):
         # the plant's own readers (of the commands) as it sees them now, with everybody else's as reported
         bodies = dict(self.ready_bodies, plant=dict(own or {}, writers={}))
         self._unmatched = (identity.unmatched(bodies, need | {"plant"}, own["writers"]) if own is not None
-                           else "no identities")
+                           else "no identities") or self._unheard_ready()
         if not self._unmatched:
             return True
         waited = time.monotonic() - self._t_ready
@@ -193,6 +193,15 @@ class PlantNode(F18Node):
             return True
         self._settled = self.SETTLE_S
         return waited >= self.SETTLE_S
+
+    def _unheard_ready(self) -> str:
+        """A publisher on ``ready`` that no ready message of this run names as its own (a node on this domain whose
+        announcement has not arrived: it may claim a role of this run, which must stop the run before it starts),
+        or ""."""
+        topic = identity.full_topic(self, "ready")
+        heard = {b.get("publishers", {}).get(topic) for b in self.ready_bodies.values()}
+        unheard = sorted({identity.gid_hex(i.endpoint_gid) for i in self.get_publishers_info_by_topic(topic)} - heard)
+        return f"the announcement of the ready publisher {unheard[0]} has not arrived" if unheard else ""
 
     def finish_stopped(self) -> None:
         """SIGINT/SIGTERM to this process mid-run: ABORTED on the record, with the launcher's reason."""
