@@ -339,7 +339,8 @@ def announcement(role: str, node: Any, publishers: list[Any], matching: dict[str
 # node of another version, a user's node), the settle time stays.
 
 def as_seen(qos: Any) -> Any:
-    """A profile as the graph reports an endpoint of it (infinite durations named so, liveliness automatic)."""
+    """A profile without deadline, lifespan or lease (the loop's) as the graph reports an endpoint of it: infinite
+    durations named so, liveliness automatic."""
     from rclpy.duration import Infinite
     from rclpy.qos import LivelinessPolicy, QoSProfile
 
@@ -376,26 +377,20 @@ def endpoint_matching(node: Any, participant: str, reads: dict[str, int], writer
     out: dict[str, Any] = {"readers": readers, "readers_complete": complete, "writers": {}}
     for p in writers:
         pub = getattr(p, "pub", p)
-        known = compatible_readers(node, pub)
         out["writers"][full_topic(node, pub.topic_name)] = {"matched": pub.get_subscription_count(),
-                                                            "known": sorted(known or [])}
+                                                            "known": sorted(compatible_readers(node, pub))}
     return out
 
 
-def compatible_readers(node: Any, pub: Any) -> list[str] | None:
-    """The GIDs of the readers on ``pub``'s topic that the node's graph knows and that ``pub`` can match (of its
-    type, a compatible QoS), or None while the graph does not show ``pub`` itself. Both QoS profiles as the graph
-    reports them: rclpy's profile of
-    its own publisher says "default" for an infinite deadline and lease where the graph says "infinite", and
-    qos_check_compatible calls that pair incompatible."""
+def compatible_readers(node: Any, pub: Any) -> list[str]:
+    """The GIDs of the readers on ``pub``'s topic that the node's graph knows and that ``pub`` can match: of its
+    type, with a QoS compatible with ``pub``'s as the graph reports it (:func:`as_seen`: rclpy's own profile of a
+    publisher says "default" for an infinite deadline and lease where the graph says "infinite", and
+    qos_check_compatible calls that pair incompatible)."""
     from rclpy.qos import QoSCompatibility, qos_check_compatible
 
     pub = getattr(pub, "pub", pub)
-    gid = publisher_gid(pub)
-    mine = [i for i in node.get_publishers_info_by_topic(pub.topic_name) if gid_hex(i.endpoint_gid) == gid]
-    if not mine:
-        return None
-    offered, typ = mine[0].qos_profile, mine[0].topic_type
+    offered, typ = as_seen(pub.qos_profile), itf.type_name(pub.msg_type)
     return [gid_hex(i.endpoint_gid) for i in node.get_subscriptions_info_by_topic(pub.topic_name)
             if i.topic_type == typ and qos_check_compatible(offered, i.qos_profile)[0] != QoSCompatibility.ERROR]
 

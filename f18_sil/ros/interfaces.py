@@ -112,6 +112,11 @@ SUBSCRIBES = {"plant": ("surface_cmd", "thrust_rate_cmd", "ready"),
 LABELS = {topic: tuple(name for name, _ in cols) for topic, cols in WIRE_COLUMNS.items()}
 
 
+def type_name(cls: type) -> str:
+    """A message class's ROS type name, as the graph and a bag write it: std_msgs/msg/Float64MultiArray."""
+    return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"  # module: e.g. std_msgs.msg._float64_multi_array
+
+
 class BlockingPublisher:
     """A publisher on a KEEP_ALL topic that waits for room instead of failing.
 

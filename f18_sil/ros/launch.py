@@ -43,7 +43,7 @@ DOMAIN_IDS = range(1, 102)  # 0 is the default domain others use; 101 is the las
 #: The Fast DDS participant profile of a launch's processes (unless the user names one): 30 initial announcements
 #: 100 ms apart instead of 5. A launch starts five participants over one to two seconds on two cores; one whose
 #: five announcements came before another's receiver listened was found only at the next periodic one, 3 s later
-#: (3 of 20 launches of 0.1 s waited 3 s in the handshake; none of 40 with this profile: docs/PERFORMANCE.md).
+#: (how often, with and without this profile: docs/PERFORMANCE.md).
 DISCOVERY_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>

@@ -39,11 +39,6 @@ from f18_sil.ros.wire import BlockWire
 CHUNK_BYTES = 64 * 1024
 
 
-def _type_name(cls: type) -> str:
-    mod = cls.__module__.split(".")  # e.g. std_msgs.msg._float64_multi_array
-    return f"{mod[0]}/msg/{cls.__name__}"
-
-
 class RecorderNode(Node):
     def __init__(self, bag_dir: Path, run_id: str, manifest: dict[str, Any], dt_ns: int,
                  expected_counts: dict[str, int], namespace: str = itf.NAMESPACE, compression: str = "none",
@@ -108,7 +103,7 @@ class RecorderNode(Node):
         schemas: dict[str, int] = {}
         for topic, (typ, qos, _, _, _) in itf.TOPICS.items():
             full = topic if topic.startswith("/") else f"{ns}/{topic}"
-            tname = _type_name(typ)
+            tname = itf.type_name(typ)
             if tname not in schemas:
                 schemas[tname] = self.writer.register_schema(name=tname, encoding="ros2msg",
                                                              data=msg_definition(tname).encode())

@@ -12,7 +12,6 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
-from rclpy.qos import QoSCompatibility, qos_check_compatible
 from rclpy.serialization import deserialize_message
 
 from f18_sil.core import scenario as sc
@@ -97,18 +96,7 @@ class F18Node(Node):
         writer yet, and a VOLATILE writer would send its first samples past it (seen with two launches starting at
         once). An incompatible reader (a tool asking for TRANSIENT_LOCAL, or of another type) never matches and is
         not waited for."""
-        for p in self._outputs:
-            if identity.unavailable():  # without its GID, a publisher's own profile as the graph reports it
-                typ = f"{p.msg_type.__module__.split('.')[0]}/msg/{p.msg_type.__name__}"
-                readers: list[Any] | None = [
-                    i for i in self.get_subscriptions_info_by_topic(p.topic_name)
-                    if i.topic_type == typ and qos_check_compatible(identity.as_seen(p.qos_profile), i.qos_profile)[0]
-                    != QoSCompatibility.ERROR]
-            else:
-                readers = identity.compatible_readers(self, p)
-            if readers is None or p.get_subscription_count() < len(readers):
-                return False
-        return True
+        return all(p.get_subscription_count() >= len(identity.compatible_readers(self, p)) for p in self._outputs)
 
     def _sub(self, topic: str, cb):  # type: ignore[no-untyped-def]
         """A loop input (raw bytes to ``cb``), passed on only from the publisher announced for it (within the
