@@ -102,10 +102,11 @@ readers its graph knows. It says `ready` again whenever these change, until the 
 ```
 
 The plant starts once, for every reader any role reported (its own included), the writer of its topic knows it and
-has matched at least as many readers as it knows. With these reports from every role, a writer that has not matched
-a reader yet is waited for, at most 5 s (then the run starts, and the plant's log and RUNNING status name the
-reader); without them (a node that does not give them) the plant waits the settle time, and its RUNNING status says
-which report was missing.
+has matched at least as many readers as it knows, and every publisher on `ready` its graph shows is named by a ready
+message of the run (a node claiming one of its roles is heard before the start). With these reports from every role,
+a writer that has not matched a reader yet is waited for, at most 5 s (then the run starts, and the plant's log and
+RUNNING status name the reader); without them (a node that does not give them) the plant waits the settle time, and
+its RUNNING status says which report was missing.
 
 The GID is the publisher's 16-byte rmw GID as 32 hex digits: `rclcpp::PublisherBase::get_gid()` in C++,
 `rmw_get_gid_for_publisher` in C, `f18_sil.ros.identity.publisher_gid(publisher)` in Python (rclpy 7.1 has no call
