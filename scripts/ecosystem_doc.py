@@ -31,11 +31,12 @@ parameter of the same dotted name with its range in the descriptor (docs/SCENARI
 start-up (exit 2). `f18-sil launch` starts them (one process each, `--composed` in one, `--group outer,inner`),
 each launch on its own `ROS_DOMAIN_ID` with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` and, unless you name a
 Fast DDS profile of your own (`FASTRTPS_DEFAULT_PROFILES_FILE`), one that announces each participant 30 times in
-its first 3 s (`f18_sil.ros.launch.DISCOVERY_PROFILE`: Fast DDS's 5 could all pass before a node started later
-listened, and it was then found 3 s later); children die with the launcher. A role can be a node of yours
-(`--node ROLE=PKG.MODULE:FUNCTION`, `--external ROLE`): docs/NODE_CONTRACT.md says what it must do. The readers of a
-run accept loop messages only from the publishers announced in its ready handshake (docs/RELIABILITY.md, "Who may
-drive the loop").
+its first 3 s (Fast DDS's 5 could all pass before a node started later listened, and it was then found 3 s later)
+and whose writers ignore a NACK for 5 ms after sending a sample (Fast DDS's 0 wakes a writer's event thread at every
+sample: `f18_sil.ros.launch.FASTDDS_PROFILE`, docs/PERFORMANCE.md); children die with the launcher. A role can be
+a node of yours (`--node ROLE=PKG.MODULE:FUNCTION`, `--external ROLE`): docs/NODE_CONTRACT.md says what it must
+do. The readers of a run accept loop messages only from the publishers announced in its ready handshake
+(docs/RELIABILITY.md, "Who may drive the loop").
 
 `--composed` delivers the *lockstep* topics between the nodes of its process within the process, as rclcpp's
 intra-process manager does in a component container (`f18_sil/ros/intra.py`): each message once, as the bytes its

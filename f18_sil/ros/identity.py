@@ -317,6 +317,69 @@ class VerifiedSubscription:
             self.reader = None
 
 
+_ON_NEW_MESSAGE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_size_t)  # rcl_event_callback_t
+
+
+class ListenerSubscription(VerifiedSubscription):
+    """A :class:`VerifiedSubscription` of one DDS reader, for listener delivery (f18_sil.ros.delivery): the
+    reader's on-new-message callback, which Fast DDS runs in the thread that received the message, takes each
+    message with its publisher's GID and decides on it there, under :data:`f18_sil.ros.delivery.LOCK`. No
+    executor sees it. Messages wait in the reader until :meth:`start` (the node fully built)."""
+
+    def __init__(self, node: Any, msg_type: type, topic: str, callback: Callable[[bytes], None], qos: Any,
+                 publishers: Publishers, on_refused: Callable[[str, str, int], None] | None = None) -> None:
+        libs = _libs()
+        if isinstance(libs, str):
+            raise OSError(libs)
+        self.topic = full_topic(node, topic)
+        self.callback = callback
+        self.publishers = publishers
+        self.on_refused = on_refused
+        self.refused = collections.Counter()
+        self.checked = True
+        self._pending = collections.deque()
+        self._held = []
+        self.sub = None
+        self.reader = GidReader(node, msg_type, topic, qos)
+        self._set = libs.rcl.rcl_subscription_set_on_new_message_callback
+        self._set.argtypes = [ctypes.c_void_p, _ON_NEW_MESSAGE, ctypes.c_void_p]
+        self._on_new = _ON_NEW_MESSAGE(self._on_new_message)  # kept: rmw holds only its address
+        self._started = False
+        publishers.listeners.append(self._release)
+
+    def get_publisher_count(self) -> int:
+        return self.reader.get_publisher_count() if self.reader is not None else 0
+
+    def start(self) -> None:
+        """Hand the reader's messages to the callback from now on (those waiting already, at once)."""
+        if self.reader is not None and not self._started:
+            self._started = True
+            if self._set(self.reader.handle.pointer, self._on_new, None) != 0:
+                raise OSError(f"rcl_subscription_set_on_new_message_callback failed for {self.topic}")
+
+    def _on_new_message(self, _user_data: Any, _count: int) -> None:
+        from f18_sil.ros import delivery
+
+        if delivery.faulted():
+            return
+        try:
+            with delivery.LOCK:
+                reader = self.reader
+                while reader is not None and (got := reader.take_one()) is not None:
+                    self._decide(*got)
+        except BaseException as exc:  # noqa: BLE001 - raised again by the main loop (delivery.raise_fault)
+            delivery.fault(exc)
+
+    def destroy(self) -> None:
+        """Stop the callbacks first (rmw waits for one that runs), then the reader. Called outside every callback:
+        a callback waiting for the lock would hold rmw's lock that this waits for."""
+        if self.reader is not None:
+            if self._started:
+                self._set(self.reader.handle.pointer, _ON_NEW_MESSAGE(), None)
+            self.reader.destroy()
+            self.reader = None
+
+
 def announcement(role: str, node: Any, publishers: list[Any], matching: dict[str, Any] | None = None) -> dict[str, Any]:
     """The body of a ready message: the role, and the GID of each of its publishers by full topic name; with
     ``matching`` (:func:`endpoint_matching`), what its endpoints have matched."""

@@ -17,6 +17,7 @@ the graph's speed is set by the number of messages, not their size.
 from __future__ import annotations
 
 import array
+import collections
 import functools
 import time
 from collections.abc import Sequence
@@ -28,11 +29,13 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout, String
 
 from f18_sil.layout import array_rows
+from f18_sil.ros import delivery
 from f18_sil.ros.stop import STOP
 from f18_sil.core.odometry import quaternion_xyzw, specific_force_frd  # noqa: F401 - this module's API too
 from f18_sil.core.wire_units import WIRE_COLUMNS
@@ -130,8 +133,33 @@ class BlockingPublisher:
     def __init__(self, publisher, timeout_s: float = 30.0) -> None:  # type: ignore[no-untyped-def]
         self.pub = publisher
         self.timeout_s = timeout_s
+        self.backlog: collections.deque = collections.deque()  # listener delivery: what waits for room, in order
 
     def publish(self, msg) -> None:  # type: ignore[no-untyped-def]
+        """Write ``msg``, waiting for room; in a process with listener delivery (f18_sil.ros.delivery), where the
+        waiting thread may be the one that reads the acknowledgements, a write that finds no room (or a backlog)
+        joins the backlog instead, for the main loop to write out (:meth:`drain`)."""
+        if delivery.listener():
+            if not self.backlog:
+                try:
+                    self.pub.publish(msg)
+                    return
+                except RCLError:
+                    pass
+            # kept serialized: a writer may fill the same message object again for its next write
+            self.backlog.append(msg if isinstance(msg, bytes) else serialize_message(msg))
+            delivery.backlogged(self)
+            return
+        self._publish_waiting(msg)
+
+    def drain(self) -> None:
+        """Write out the backlog in order (the main loop, outside every callback); a write appended meanwhile by a
+        callback goes after it."""
+        while self.backlog:
+            self._publish_waiting(self.backlog[0])
+            self.backlog.popleft()
+
+    def _publish_waiting(self, msg) -> None:  # type: ignore[no-untyped-def]
         deadline = None
         while True:
             try:

@@ -40,11 +40,16 @@ STOPPED_S = 0.5  # a node stopped (SIGSTOP, state T) this long is a hung node: t
 DOMAIN_IDS = range(1, 102)  # 0 is the default domain others use; 101 is the last id valid with the default ports
 
 
-#: The Fast DDS participant profile of a launch's processes (unless the user names one): 30 initial announcements
-#: 100 ms apart instead of 5. A launch starts five participants over one to two seconds on two cores; one whose
-#: five announcements came before another's receiver listened was found only at the next periodic one, 3 s later
-#: (how often, with and without this profile: docs/PERFORMANCE.md).
-DISCOVERY_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
+#: The Fast DDS profile of a launch's processes (unless the user names one; numbers: docs/PERFORMANCE.md).
+#: Participants: 30 initial announcements 100 ms apart instead of 5. A launch starts five participants over one to
+#: two seconds on two cores; one whose five announcements came before another's receiver listened was found only
+#: at the next periodic one, 3 s later.
+#: Writers: NACKs for a sample ignored for 5 ms after it was sent (``nackSupressionDuration``, Fast DDS's default
+#: 0). With 0, every sample to a reliable reader starts a timer that expires at once and wakes the writer's event
+#: thread, which then contends for the writer's lock with the next write: two to three wake-ups per inner step in
+#: each of the plant and inner processes. A sample lost on the way is sent again after at most 5 ms instead of at
+#: once; nothing else changes (reliability, the KEEP_ALL back-pressure).
+FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <participant profile_name="f18_sil_launch" is_default_profile="true">
@@ -59,6 +64,11 @@ DISCOVERY_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
         </builtin>
       </rtps>
     </participant>
+    <data_writer profile_name="f18_sil_writers" is_default_profile="true">
+      <times>
+        <nackSupressionDuration><sec>0</sec><nanosec>5000000</nanosec></nackSupressionDuration>
+      </times>
+    </data_writer>
   </profiles>
 </dds>
 """
@@ -118,7 +128,7 @@ def prepare_run(scen: sc.Scenario, bag_root: Path, run_id: str | None = None, co
             "start_timeout_s": float((node_params or {}).get("start_timeout_s", 60.0)),
         }
         mf.write_text(yaml.safe_dump(manifest, sort_keys=False))
-        (work / "fastdds_profile.xml").write_text(DISCOVERY_PROFILE)
+        (work / "fastdds_profile.xml").write_text(FASTDDS_PROFILE)
     except OSError as exc:  # a full disk: what this call created is removed again, nothing is left half-written
         _remove_work_dir(work)
         with contextlib.suppress(OSError):
@@ -158,8 +168,8 @@ def child_env(domain_id: int) -> dict[str, str]:
     return env
 
 
-def discovery_env(setup: RunSetup) -> dict[str, str]:
-    """The environment that gives a launch's processes :data:`DISCOVERY_PROFILE`, or nothing when the user names a
+def fastdds_env(setup: RunSetup) -> dict[str, str]:
+    """The environment that gives a launch's processes :data:`FASTDDS_PROFILE`, or nothing when the user names a
     Fast DDS profile of their own (theirs is kept)."""
     if any(os.environ.get(v) for v in PROFILE_VARS):
         return {}
@@ -474,7 +484,7 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
     """Start the five processes (the roles in ``group`` share one; a role of ``swaps.nodes`` runs the user's entry
     point, one of ``swaps.external`` is not started: the user starts it), watch them, end the run in order."""
     env = dict(child_env(domain_id), F18_ABORT_FILE=str(setup.work_dir / "abort_reason"),
-               F18_PROGRESS_FILE=str(setup.work_dir / "progress"), **discovery_env(setup))
+               F18_PROGRESS_FILE=str(setup.work_dir / "progress"), **fastdds_env(setup))
     intr = intr or Interrupts()
     procs: dict[str, subprocess.Popen] = {}
     names: dict[str, str] = {}
@@ -621,7 +631,7 @@ def external_instructions(role: str, setup: RunSetup, domain: int) -> str:
     start = int(setup.manifest.get("start_timeout_s", 60))
     return (f"external {role}: the launcher waits for your node (docs/NODE_CONTRACT.md); start it on this run's "
             f"domain with its parameters:\n  ROS_DOMAIN_ID={domain} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST "
-            + "".join(f"{k}={shlex.quote(v)} " for k, v in discovery_env(setup).items())
+            + "".join(f"{k}={shlex.quote(v)} " for k, v in fastdds_env(setup).items())
             + f"<your node> {shlex.join(ros_args(setup, role))}\n  (the run ends ABORTED if it has not said ready "
             f"within start_timeout_s = {start} s; --node-param start_timeout_s=S gives more)")
 
@@ -648,7 +658,7 @@ def _run_composed_process(setup: RunSetup, domain: int, args: Any, rt_priority: 
                           progress: RunProgress | None = None) -> Ending:
     env = dict(child_env(domain), F18_ABORT_FILE=str(setup.work_dir / "abort_reason"),
                F18_RT_PRIORITY=str(rt_priority), F18_PROGRESS_FILE=str(setup.work_dir / "progress"),
-               **discovery_env(setup))
+               **fastdds_env(setup))
     cmd = [sys.executable, "-m", "f18_sil.ros.entry", "composed", str(setup.manifest_file), str(setup.params_file),
            str(args.real_time or 0.0), "dds" if getattr(args, "composed_over_dds", False) else "intra"]
     log_dir = setup.bag_dir / "logs"

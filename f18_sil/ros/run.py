@@ -26,6 +26,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from f18_sil.core.errors import ScenarioError
+from f18_sil.ros import delivery
 from f18_sil.ros.stop import ABORT_ACK_S, STOP, abort_reason
 
 EXIT_OK, EXIT_INTERNAL, EXIT_REJECTED, EXIT_ABORTED = 0, 1, 2, 3
@@ -43,10 +44,20 @@ def spin_until(executor: Any, done: Any, poll_s: float = 0.05, plant: Any = None
     if plant is None or plant.rt_factor == 0.0:
         while not done() and ctx.ok():
             executor.spin_until_future_complete(Future(), timeout_sec=poll_s)
+            between_spins()
         return
     while not done() and ctx.ok():
         executor.spin_once(timeout_sec=min(poll_s, plant.next_due_s()))
-        plant.rt_poll()  # real time: the steps that are due
+        between_spins()
+        with delivery.LOCK:
+            plant.rt_poll()  # real time: the steps that are due
+
+
+def between_spins() -> None:
+    """Listener delivery (f18_sil.ros.delivery): raise what a listener callback met, write out the backlogs."""
+    if delivery.listener():
+        delivery.raise_fault()
+        delivery.drain()
 
 
 INTRA_BUDGET_S = 0.005  # the longest the intra-process queue is emptied before the executor's due events run
@@ -206,6 +217,7 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
     if role != "plant":
         return group_main([role], argv)
     init_keeping_context(argv)
+    delivery.use_listener(delivery.requested())
     node = None
     rc = EXIT_OK
     try:
@@ -214,9 +226,12 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
         executor.add_node(node)
         freeze_heap()
         raise_priority()
+        node.start_inputs()
         spin_until(executor, lambda: node.end_state is not None or bool(STOP), plant=node)
-        if node.end_state is None:  # asked to stop mid-run
-            node.finish_stopped()
+        with delivery.LOCK:
+            if node.end_state is None:  # asked to stop mid-run
+                node.finish_stopped()
+        between_spins()
         wait_for_readers(node, 5.0 if node.end_state == "COMPLETED" else ABORT_ACK_S)
         rc = EXIT_OK if node.end_state == "COMPLETED" else EXIT_ABORTED
     except ScenarioError as exc:
@@ -227,7 +242,8 @@ def node_main(role: str, argv: list[str] | None = None) -> int:
         if node is not None and node.end_state is None:  # stopped mid-run: say so, on the record
             rc = EXIT_ABORTED
             try:
-                node.finish_stopped()
+                with delivery.LOCK:
+                    node.finish_stopped()
                 node.pub_status.wait_for_all_acked(rclpy.duration.Duration(seconds=ABORT_ACK_S))
             except Exception:  # noqa: BLE001 - the context may be gone already; the recorder marks the bag then
                 pass
@@ -249,6 +265,8 @@ def group_main(roles: list[str], argv: list[str]) -> int:
     of them, omega_v_cmd from the outer node to the inner one, is delivered in the process without waking another
     one). They spin until SIGINT/SIGTERM."""
     init_keeping_context(argv)
+    # several nodes in one process hand messages to each other within it: the executor's delivery for them
+    delivery.use_listener(len(roles) == 1 and delivery.requested())
     nodes: list[Any] = []
     rc = EXIT_OK
     name = "+".join(roles)
@@ -259,6 +277,8 @@ def group_main(roles: list[str], argv: list[str]) -> int:
             executor.add_node(nodes[-1])
         freeze_heap()
         raise_priority()
+        for n in nodes:
+            n.start_inputs()
         spin_until(executor, lambda: bool(STOP))
     except ScenarioError as exc:
         print(f"f18_{name}: parameter refused: {exc}", file=sys.stderr)

@@ -261,10 +261,11 @@ def test_composed_within_the_process_a_tool_outside_sees_every_loop_message(tmp_
     assert got == in_bag
 
 
-def _launch(tmp_path, tag, extra, args=()):
+def _launch(tmp_path, tag, extra, args=(), env=None):
     cmd = [sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--set", "duration_s=2",
            "--bag-dir", str(tmp_path / tag), "--timeout", "120"] + sum((["--set", s] for s in extra), []) + list(args)
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=None if env is None else {**os.environ, **env})
 
 
 def _check_launch(proc, tmp_path, tag, extra):
@@ -281,8 +282,15 @@ def _check_launch(proc, tmp_path, tag, extra):
     return out
 
 
+def test_a_launch_with_the_executors_delivery_equals_the_core(tmp_path):
+    """``F18_LOOP_DELIVERY=executor``: the loop inputs of the nodes' own processes handed to rclpy's executor
+    instead of taken in Fast DDS's receive thread (f18_sil.ros.delivery, the default); the same run bit for bit."""
+    _check_launch(_launch(tmp_path, "x", SETTING, env={"F18_LOOP_DELIVERY": "executor"}), tmp_path, "x", SETTING)
+
+
 def test_two_multiprocess_launches_at_once_do_not_see_each_other(tmp_path):
-    """Each node its own process, as ros2 run starts it; two launches side by side with different settings."""
+    """Each node its own process, as ros2 run starts it (the loop inputs taken in Fast DDS's receive threads:
+    f18_sil.ros.delivery); two launches side by side with different settings."""
     a_set, b_set = SETTING, ["uncertainty.factor=1.2"]
     a, b = _launch(tmp_path, "a", a_set), _launch(tmp_path, "b", b_set)
     out_a = _check_launch(a, tmp_path, "a", a_set)

@@ -46,33 +46,36 @@ def test_the_launchers_children_get_it_unless_set(monkeypatch: pytest.MonkeyPatc
     assert child_env(7)["OPENBLAS_NUM_THREADS"] == "4"
 
 
-def test_a_launch_gives_its_processes_the_discovery_profile_unless_the_user_names_one(
+def test_a_launch_gives_its_processes_its_fastdds_profile_unless_the_user_names_one(
         tmp_path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """f18_sil.ros.launch.DISCOVERY_PROFILE: written with the run's own files, named to every process of the launch
+    """f18_sil.ros.launch.FASTDDS_PROFILE: written with the run's own files, named to every process of the launch
     (both of Fast DDS's variable names), removed with the run's work folder, and a profile Fast DDS reads without an
     error; a user's own profile is kept."""
     import xml.etree.ElementTree as ET
 
     from f18_sil.core import scenario as sc
-    from f18_sil.ros.launch import PROFILE_VARS, _remove_work_dir, discovery_env, prepare_run
+    from f18_sil.ros.launch import PROFILE_VARS, _remove_work_dir, fastdds_env, prepare_run
 
     for v in PROFILE_VARS:
         monkeypatch.delenv(v, raising=False)
     setup = prepare_run(sc.load("paper-fc1-turn", ["duration_s=0.1"]), tmp_path)
     path = setup.work_dir / "fastdds_profile.xml"
-    assert discovery_env(setup) == {v: str(path) for v in PROFILE_VARS}
+    assert fastdds_env(setup) == {v: str(path) for v in PROFILE_VARS}
     ns = {"d": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
     part = ET.parse(path).getroot().find("d:profiles/d:participant", ns)
     assert part is not None and part.get("is_default_profile") == "true"
     ann = part.find("d:rtps/d:builtin/d:discovery_config/d:initialAnnouncements", ns)
     assert ann.find("d:count", ns).text == "30" and ann.find("d:period/d:nanosec", ns).text == "100000000"
+    writer = ET.parse(path).getroot().find("d:profiles/d:data_writer", ns)
+    assert writer is not None and writer.get("is_default_profile") == "true"
+    assert writer.find("d:times/d:nackSupressionDuration/d:nanosec", ns).text == "5000000"
     code = ("import rclpy; rclpy.init(); n = rclpy.create_node('probe'); "
             "p = n.get_parameter('use_sim_time'); n.destroy_node(); rclpy.shutdown(); print('ok')")
-    env = dict(os.environ, ROS_DOMAIN_ID="99", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", **discovery_env(setup))
+    env = dict(os.environ, ROS_DOMAIN_ID="99", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", **fastdds_env(setup))
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
     assert r.returncode == 0 and r.stdout.split()[-1] == "ok", r.stderr
     assert "XMLPARSER" not in r.stderr and "rror" not in r.stderr, r.stderr  # Fast DDS names a profile it refuses
     monkeypatch.setenv("FASTDDS_DEFAULT_PROFILES_FILE", str(tmp_path / "mine.xml"))
-    assert discovery_env(setup) == {}
+    assert fastdds_env(setup) == {}
     _remove_work_dir(setup.work_dir)
     assert not setup.work_dir.exists()

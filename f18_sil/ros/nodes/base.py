@@ -16,7 +16,7 @@ from rclpy.serialization import deserialize_message
 
 from f18_sil.core import scenario as sc
 from f18_sil.core.closed_loop import ENGINES, STEPPERS, role_stepper, schedule_of, sensor_model
-from f18_sil.ros import identity
+from f18_sil.ros import delivery, identity
 from f18_sil.ros import interfaces as itf
 from f18_sil.ros import rosparams
 
@@ -106,9 +106,25 @@ class F18Node(Node):
             intra_sub = self.intra.subscribe(identity.full_topic(self, topic), cb)
             self._inputs.append(intra_sub)
             return intra_sub
-        sub = identity.VerifiedSubscription(self, typ, topic, cb, qos, self.announced, self._on_refused)
+        kind = (identity.ListenerSubscription if delivery.listener() and not identity.unavailable()
+                else identity.VerifiedSubscription)
+        sub = kind(self, typ, topic, cb, qos, self.announced, self._on_refused)
         self._inputs.append(sub)
         return sub
+
+    def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):  # type: ignore[no-untyped-def]
+        """rclpy's, its callback under the process's callback lock (f18_sil.ros.delivery)."""
+        return super().create_subscription(msg_type, topic, delivery.guarded(callback), qos_profile, **kwargs)
+
+    def create_timer(self, timer_period_sec, callback, *args, **kwargs):  # type: ignore[no-untyped-def]
+        """rclpy's, its callback under the process's callback lock (f18_sil.ros.delivery)."""
+        return super().create_timer(timer_period_sec, delivery.guarded(callback), *args, **kwargs)
+
+    def start_inputs(self) -> None:
+        """Listener delivery: the loop inputs' messages reach the callbacks from now on (the node is built)."""
+        for s in self._inputs:
+            if isinstance(s, identity.ListenerSubscription):
+                s.start()
 
     def _on_ready(self, msg) -> None:  # type: ignore[no-untyped-def]
         try:
@@ -153,7 +169,9 @@ class F18Node(Node):
             self._participant = identity.participant_of(identity.publisher_gid(self._ready_pub))
         reads: dict[str, int] = {}
         for s in self._inputs:
-            if isinstance(s, identity.VerifiedSubscription):  # its raw subscription and, checked, its GID reader
+            if isinstance(s, identity.ListenerSubscription):  # its one reader
+                reads[s.topic] = reads.get(s.topic, 0) + 1
+            elif isinstance(s, identity.VerifiedSubscription):  # its raw subscription and, checked, its GID reader
                 reads[s.topic] = reads.get(s.topic, 0) + (2 if s.checked else 1)
         return identity.endpoint_matching(self, self._participant, reads, self._outputs)
 
