@@ -17,6 +17,7 @@ Usage: python scripts/bench.py [--quick] [--commands] [--out docs/bench.json] [-
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
@@ -25,6 +26,7 @@ import resource
 import subprocess
 import sys
 import time
+import tempfile
 import timeit
 from pathlib import Path
 
@@ -205,7 +207,7 @@ def cluster_rows(n_runs: int, duration_s: float, workers: int = 2) -> list[dict]
 
 
 PINGPONG = r'''
-import sys, time, rclpy
+import sys, time, rclpy, rclpy.serialization
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from rclpy.qos import QoSProfile, HistoryPolicy, ReliabilityPolicy, DurabilityPolicy
@@ -215,28 +217,56 @@ role, executor_name, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
 qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                  durability=DurabilityPolicy.VOLATILE)
 rclpy.init()
-ex = EventsExecutor() if executor_name == "events" else SingleThreadedExecutor()
+ex = SingleThreadedExecutor() if executor_name == "single" else EventsExecutor()
 msg = Float64MultiArray(); msg.data = [0.0] * 18
+keep = []
 def make(name, sub_topic, pub_topic, on):
     node = Node(name); pub = node.create_publisher(Float64MultiArray, pub_topic, qos)
-    node.create_subscription(Float64MultiArray, sub_topic, lambda m: on(pub, m), qos); ex.add_node(node); return pub
+    if executor_name == "listener":  # taken in Fast DDS's receive thread, as f18_sil.ros.delivery does (bytes)
+        import ctypes
+        from f18_sil.ros import identity
+        libs = identity._libs()
+        on_new = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_size_t)
+        reader = identity.GidReader(node, Float64MultiArray, sub_topic, qos)
+        def taken(_user_data, _count):
+            while (got_one := reader.take_one()) is not None:
+                on(pub, got_one[1])
+        keep.append((reader, on_new(taken)))
+        libs.rcl.rcl_subscription_set_on_new_message_callback.argtypes = [ctypes.c_void_p, on_new, ctypes.c_void_p]
+        libs.rcl.rcl_subscription_set_on_new_message_callback(reader.handle.pointer, keep[-1][1], None)
+    else:
+        node.create_subscription(Float64MultiArray, sub_topic, lambda m: on(pub, m), qos)
+    ex.add_node(node); return pub
 got = [0]
+if executor_name == "listener":  # the whole chain in the receive threads; this thread waits for its end
+    import threading
+    done, raw = threading.Event(), rclpy.serialization.serialize_message(msg)
+    def back(pub, m):
+        got[0] += 1
+        if got[0] < want: pub.publish(raw)
+        else: done.set()
+else:
+    def back(pub, m): got[0] += 1
 def echo(pub, m): pub.publish(m)
-def back(pub, m): got[0] += 1
 if role in ("echo", "both"):
     make("echo", "ping", "pong", echo)
 if role in ("ping", "both"):
-    ping = make("ping", "pong", "ping", back)
+    ping = make("ping", "pong", "ping", lambda pub, m: back(pub, m))
     t_end = time.monotonic() + 20
     while (ping.get_subscription_count() < 1) and time.monotonic() < t_end:
         ex.spin_once(timeout_sec=0.05)
     for _ in range(20): ex.spin_once(timeout_sec=0.01)
     t0 = time.perf_counter()
-    for i in range(n):
-        want = got[0] + 1
-        ping.publish(msg)
-        while got[0] < want:
-            ex.spin_once(timeout_sec=1.0)
+    if executor_name == "listener":
+        want = n
+        ping.publish(raw)
+        done.wait(120)
+    else:
+        for i in range(n):
+            want = got[0] + 1
+            ping.publish(msg)
+            while got[0] < want:
+                ex.spin_once(timeout_sec=1.0)
     print("RTT_US", (time.perf_counter() - t0) / n * 1e6, flush=True)
 else:
     t_end = time.monotonic() + 60
@@ -371,9 +401,26 @@ def round_trip_rows(n: int, domain: int) -> list[dict]:
     from f18_sil.ros.launch import child_env
 
     env = child_env(domain)
-    return [{"stage": f"bound: round trip, {where}, {executor}",
+    rows = [{"stage": f"bound: round trip, {where}, {executor}",
              "round_trip_us": round_trip_us(where, executor, n, env), "n": n}
             for executor in ("events", "single") for where in ("one process", "two processes")]
+    # as a launch's nodes take their loop inputs (f18_sil.ros.delivery), with its Fast DDS profile
+    with launch_profile_env(domain) as env:
+        rows.append({"stage": "bound: round trip, two processes, listener",
+                     "round_trip_us": round_trip_us("two processes", "listener", n, env), "n": n})
+    return rows
+
+
+@contextlib.contextmanager
+def launch_profile_env(domain: int):  # type: ignore[no-untyped-def]
+    """child_env(domain) with the Fast DDS profile a launch gives its processes (f18_sil.ros.launch.FASTDDS_PROFILE)
+    in a temporary file of its own."""
+    from f18_sil.ros.launch import FASTDDS_PROFILE, PROFILE_VARS, child_env
+
+    with tempfile.TemporaryDirectory(prefix="f18-bench-profile-") as work:
+        path = Path(work) / "fastdds_profile.xml"
+        path.write_text(FASTDDS_PROFILE)
+        yield {**child_env(domain), **{v: str(path) for v in PROFILE_VARS}}
 
 
 def cpu_jiffies() -> tuple[int, int]:
@@ -565,12 +612,17 @@ def command_rows_in_temp() -> list[dict]:
 
 
 def adjacent_bound_us(where: str, n: int) -> float:
-    """The bound's round trip (EventsExecutor, as the graph) measured now, beside a graph row: on a shared host the
-    round trip at the start of the bench can differ from the one a row meets minutes later (195 to 898 us across
-    processes within one evening here), and a ratio to it then says more about the host than about the graph."""
+    """The bound's round trip measured now, beside a graph row: on a shared host the round trip at the start of the
+    bench can differ from the one a row meets minutes later (195 to 898 us across processes within one evening
+    here), and a ratio to it then says more about the host than about the graph. As the row's loop goes: between
+    processes taken in the receive threads with the launch's Fast DDS profile (f18_sil.ros.delivery), within one
+    process through the EventsExecutor."""
     from f18_sil.ros.launch import child_env, domain_lease
 
     with domain_lease() as d:
+        if where == "two processes":
+            with launch_profile_env(d) as env:
+                return round_trip_us(where, "listener", n, env)
         return round_trip_us(where, "events", n, child_env(d))
 
 

@@ -6,12 +6,14 @@ woken: a message, a timer), the involuntary ones (it was preempted), and its CPU
 sampled twice while the loop runs, and the same per inner step of the loop.
 
 A lockstep run between processes pays for each message with the wake-ups of the threads it passes through; this
-shows which. ``--fastdds-nack-suppression-ms MS`` runs the launch with a Fast DDS profile that sets the writers'
-``nackSupressionDuration``: with its default of 0, every sample to a reliable reader restarts a timer, which wakes
-the participant's event thread each time.
+shows which. ``--fastdds-nack-suppression-ms MS`` runs the launch with its Fast DDS profile
+(f18_sil.ros.launch.FASTDDS_PROFILE) but another ``nackSupressionDuration`` for the writers (0, Fast DDS's own:
+every sample to a reliable reader starts a timer that wakes the participant's event thread);
+``--delivery executor`` has the nodes hand their loop inputs to rclpy's executor (f18_sil.ros.delivery). ``--write``
+puts two tables into docs/PERFORMANCE.md: the launch as it was before both (executor, 0 ms) and as it is.
 
 Usage: python scripts/thread_profile.py [SCENARIO] [--after S] [--window S] [--fastdds-nack-suppression-ms MS]
-       [--write] [-- LAUNCH ARGS ...]
+       [--delivery {listener,executor}] [--write] [-- LAUNCH ARGS ...]
 e.g.   python scripts/thread_profile.py -- --group outer,inner
 """
 
@@ -29,16 +31,6 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-
-FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <data_writer profile_name="f18_writers" is_default_profile="true">
-    <times>
-      <nackSupressionDuration><sec>0</sec><nanosec>{ns}</nanosec></nackSupressionDuration>
-    </times>
-  </data_writer>
-</profiles>
-"""
 
 #: thread name prefix (Fast DDS 2.14 names its threads) -> what the thread does
 KINDS = (("dds.ev.", "Fast DDS timed events"), ("dds.shm.", "Fast DDS shared-memory receive"),
@@ -152,14 +144,21 @@ def table(a: dict, b: dict, seconds: float, inner_steps: float) -> str:
     return "\n".join(lines)
 
 
-def profile(scenario: str, extra: list[str], after_s: float, window_s: float, nack_ms: float | None) -> str:
+def profile(scenario: str, extra: list[str], after_s: float, window_s: float, nack_ms: float | None,
+            delivery: str | None) -> str:
     """One launch and its table (markdown, with a line saying what ran)."""
+    sys.path.insert(0, str(ROOT))
+    from f18_sil.ros.delivery import ENV
+    from f18_sil.ros.launch import PROFILE_VARS, fastdds_profile
+
     with tempfile.TemporaryDirectory(prefix="f18-threads-") as tmp:
         env = dict(os.environ)
         if nack_ms is not None:
             profile_xml = Path(tmp) / "fastdds.xml"
-            profile_xml.write_text(FASTDDS_PROFILE.format(ns=int(nack_ms * 1e6)))
-            env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile_xml)
+            profile_xml.write_text(fastdds_profile(int(nack_ms * 1e6)))
+            env.update({v: str(profile_xml) for v in PROFILE_VARS})
+        if delivery is not None:
+            env[ENV] = delivery
         bags = Path(tmp) / "bags"
         cmd = [sys.executable, "-m", "f18_sil.cli", "launch", scenario, "--bag-dir", str(bags), "--no-plots",
                "--quiet", *extra]
@@ -180,8 +179,8 @@ def profile(scenario: str, extra: list[str], after_s: float, window_s: float, na
     inner_steps = (k1 - k0) / 2  # two plant steps an inner step
     loop = next((line.strip() for line in out.splitlines() if line.startswith("loop timing")), "")
     what = " ".join(["f18-sil launch", scenario, *extra])
-    if nack_ms is not None:
-        what += f", Fast DDS writers' nackSupressionDuration {nack_ms:g} ms"
+    what += (f", loop inputs taken in the {'executor' if delivery == 'executor' else 'receive threads'}, the "
+             f"writers' nackSupressionDuration {5.0 if nack_ms is None else nack_ms:g} ms")
     return (f"{what}: a window of {t1 - t0:.1f} s, {inner_steps:,.0f} inner steps ({inner_steps / (t1 - t0):,.0f}/s); "
             f"{loop}\n\n{table(a, b, t1 - t0, inner_steps)}")
 
@@ -196,20 +195,22 @@ def main() -> int:
                     "(past the start-up; default 8)")
     ap.add_argument("--window", type=float, default=5.0, help="the window's length [s] (default 5)")
     ap.add_argument("--fastdds-nack-suppression-ms", type=float, default=None, metavar="MS",
-                    help="the writers' nackSupressionDuration, through a Fast DDS profile (default: Fast DDS's, 0)")
+                    help="the writers' nackSupressionDuration in the launch's Fast DDS profile (default: the "
+                         "launch's, 5; 0 is Fast DDS's own)")
+    ap.add_argument("--delivery", choices=("listener", "executor"), default=None,
+                    help="where the nodes take their loop inputs (default: the launch's, listener)")
     ap.add_argument("--write", action="store_true",
-                    help="put the tables into docs/PERFORMANCE.md: the launch with Fast DDS's defaults, and with "
-                         "--fastdds-nack-suppression-ms (100 unless given)")
+                    help="put the tables into docs/PERFORMANCE.md: the launch with the executor's delivery and "
+                         "Fast DDS's 0 ms, and as it is")
     args = ap.parse_args(argv)
     for name, value, lo, hi in (("--after", args.after, 1.0, 600.0), ("--window", args.window, 0.5, 600.0),
                                 ("--fastdds-nack-suppression-ms", args.fastdds_nack_suppression_ms, 0.0, 999.0)):
         if value is not None and not lo <= value <= hi:
             print(f"thread_profile: {name} = {value} is out of range; allowed: {lo:g} to {hi:g}", file=sys.stderr)
             return 2
-    runs = [None, 100.0 if args.fastdds_nack_suppression_ms is None else args.fastdds_nack_suppression_ms] \
-        if args.write else [args.fastdds_nack_suppression_ms]
+    runs = [(0.0, "executor"), (None, None)] if args.write else [(args.fastdds_nack_suppression_ms, args.delivery)]
     try:
-        tables = [profile(args.scenario, extra, args.after, args.window, ms) for ms in runs]
+        tables = [profile(args.scenario, extra, args.after, args.window, ms, how) for ms, how in runs]
     except RuntimeError as exc:
         print(f"thread_profile: {exc}", file=sys.stderr)
         return 1

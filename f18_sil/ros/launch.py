@@ -49,7 +49,12 @@ DOMAIN_IDS = range(1, 102)  # 0 is the default domain others use; 101 is the las
 #: thread, which then contends for the writer's lock with the next write: two to three wake-ups per inner step in
 #: each of the plant and inner processes. A sample lost on the way is sent again after at most 5 ms instead of at
 #: once; nothing else changes (reliability, the KEEP_ALL back-pressure).
-FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
+NACK_SUPPRESSION_NS = 5_000_000
+
+
+def fastdds_profile(nack_suppression_ns: int = NACK_SUPPRESSION_NS) -> str:
+    """:data:`FASTDDS_PROFILE`, or the same with another ``nackSupressionDuration`` (0: Fast DDS's own)."""
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <participant profile_name="f18_sil_launch" is_default_profile="true">
@@ -66,12 +71,15 @@ FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
     </participant>
     <data_writer profile_name="f18_sil_writers" is_default_profile="true">
       <times>
-        <nackSupressionDuration><sec>0</sec><nanosec>5000000</nanosec></nackSupressionDuration>
+        <nackSupressionDuration><sec>0</sec><nanosec>{int(nack_suppression_ns)}</nanosec></nackSupressionDuration>
       </times>
     </data_writer>
   </profiles>
 </dds>
 """
+
+
+FASTDDS_PROFILE = fastdds_profile()
 PROFILE_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")  # Fast DDS 2.x, 3.x
 
 
