@@ -18,6 +18,11 @@ What that asks of a process, and what this module gives:
   only its own waiting thread can read. A lockstep write that fails (a reader 5000 samples behind) is kept, in
   order, in its writer's backlog (f18_sil.ros.interfaces.BlockingPublisher); the process's main loop writes the
   backlog out between two spins of the executor, outside the lock (:func:`drain`).
+- **No DDS endpoint made or deleted while a listener may run.** rclpy creates and destroys a reader holding the
+  GIL, and both wait for the participant's lock, which a receive thread holds while its callback waits for the
+  GIL: a deadlock (seen in a plant's teardown). Endpoints are made before the listeners start and deleted after
+  all have stopped; one made during the run (the plant's reader of a foreign writer's topic) is a job for the main
+  loop (:func:`main_loop_job`), run with every listener of the process paused (:func:`run_jobs`).
 - **A fault is the main loop's.** An exception in a listener callback is kept (:func:`fault`) and raised by the
   main loop (:func:`raise_fault`), as the executor would have raised it from ``spin``; later messages are left
   untaken.
@@ -40,6 +45,8 @@ ENV = "F18_LOOP_DELIVERY"  # "listener" (the default for a node's own process) o
 LOCK = threading.RLock()  # reentrant: a callback's write can be delivered at once to a reader of the same process
 _state: dict[str, Any] = {"listener": False, "fault": None, "stopped": False}
 _backlogged: set[Any] = set()  # writers holding messages that a listener callback could not write
+_listening: set[Any] = set()  # the started listener inputs (f18_sil.ros.identity.ListenerSubscription)
+_jobs: list[Callable[[], None]] = []  # what the main loop runs with the listeners paused
 
 
 def requested() -> bool:
@@ -99,3 +106,38 @@ def drain() -> None:
         writer.drain()
         if not writer.backlog:
             _backlogged.discard(writer)
+
+
+def listening(sub: Any, on: bool) -> None:
+    """A listener input has started (``on``) or stopped."""
+    if on:
+        _listening.add(sub)
+    else:
+        _listening.discard(sub)
+
+
+def main_loop_job(job: Callable[[], None]) -> None:
+    """Run ``job`` (one that makes a DDS endpoint) where no listener can run: with listener delivery, in the main
+    loop's next turn with every listener paused (:func:`run_jobs`); otherwise now."""
+    if listener():
+        _jobs.append(job)
+    else:
+        job()
+
+
+def run_jobs() -> None:
+    """The main loop's turn (outside :data:`LOCK`): pause every listener, run the jobs under the lock, restart the
+    listeners (what arrived meanwhile is delivered at once)."""
+    if not _jobs:
+        return
+    paused = list(_listening)
+    for sub in paused:
+        sub.stop()
+    try:
+        while _jobs:
+            job = _jobs.pop(0)
+            with LOCK:
+                job()
+    finally:
+        for sub in paused:
+            sub.start()

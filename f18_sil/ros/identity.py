@@ -344,18 +344,30 @@ class ListenerSubscription(VerifiedSubscription):
         self._set = libs.rcl.rcl_subscription_set_on_new_message_callback
         self._set.argtypes = [ctypes.c_void_p, _ON_NEW_MESSAGE, ctypes.c_void_p]
         self._on_new = _ON_NEW_MESSAGE(self._on_new_message)  # kept: rmw holds only its address
+        self._count = libs.rcl.rcl_subscription_get_publisher_count
+        self._count.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_size_t)]
         self._started = False
         publishers.listeners.append(self._release)
 
     def get_publisher_count(self) -> int:
-        return self.reader.get_publisher_count() if self.reader is not None else 0
+        """Through ctypes, which lets go of the GIL: rclpy's call holds it, and while a receive thread waits for the
+        GIL in this reader's callback it holds the reader's lock that the count takes."""
+        if self.reader is None:
+            return 0
+        count = ctypes.c_size_t(0)
+        if self._count(self.reader.handle.pointer, ctypes.byref(count)) != 0:
+            return 0
+        return int(count.value)
 
     def start(self) -> None:
         """Hand the reader's messages to the callback from now on (those waiting already, at once)."""
+        from f18_sil.ros import delivery
+
         if self.reader is not None and not self._started:
             self._started = True
             if self._set(self.reader.handle.pointer, self._on_new, None) != 0:
                 raise OSError(f"rcl_subscription_set_on_new_message_callback failed for {self.topic}")
+            delivery.listening(self, True)
 
     def _on_new_message(self, _user_data: Any, _count: int) -> None:
         from f18_sil.ros import delivery
@@ -370,14 +382,34 @@ class ListenerSubscription(VerifiedSubscription):
         except BaseException as exc:  # noqa: BLE001 - raised again by the main loop (delivery.raise_fault)
             delivery.fault(exc)
 
+    def stop(self) -> None:
+        """No callback from now on (rmw waits for one that runs; ctypes lets go of the GIL meanwhile). Called
+        outside every callback: one waiting for the lock would hold rmw's lock that this waits for."""
+        from f18_sil.ros import delivery
+
+        if self.reader is not None and self._started:
+            self._started = False
+            self._set(self.reader.handle.pointer, _ON_NEW_MESSAGE(), None)
+            delivery.listening(self, False)
+
     def destroy(self) -> None:
-        """Stop the callbacks first (rmw waits for one that runs), then the reader. Called outside every callback:
-        a callback waiting for the lock would hold rmw's lock that this waits for."""
+        """:meth:`stop`, then the reader. Every listener of the process must be stopped before any reader is
+        destroyed (F18Node.destroy_node): rclpy destroys it holding the GIL, and deleting a DDS reader waits for
+        the participant's lock, which a receive thread holds while its callback waits for the GIL."""
         if self.reader is not None:
-            if self._started:
-                self._set(self.reader.handle.pointer, _ON_NEW_MESSAGE(), None)
+            self.stop()
             self.reader.destroy()
             self.reader = None
+
+
+def destroy_all(subs: list[Any]) -> None:
+    """Destroy subscriptions of this module (and intra-process ones): every :class:`ListenerSubscription` stopped
+    first, then each destroyed (:meth:`ListenerSubscription.destroy` says why the order matters)."""
+    for s in subs:
+        if isinstance(s, ListenerSubscription):
+            s.stop()
+    for s in subs:
+        s.destroy()
 
 
 def announcement(role: str, node: Any, publishers: list[Any], matching: dict[str, Any] | None = None) -> dict[str, Any]:

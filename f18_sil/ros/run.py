@@ -54,10 +54,12 @@ def spin_until(executor: Any, done: Any, poll_s: float = 0.05, plant: Any = None
 
 
 def between_spins() -> None:
-    """Listener delivery (f18_sil.ros.delivery): raise what a listener callback met, write out the backlogs."""
+    """Listener delivery (f18_sil.ros.delivery): raise what a listener callback met, write out the backlogs, run the
+    jobs that make DDS endpoints."""
     if delivery.listener():
         delivery.raise_fault()
         delivery.drain()
+        delivery.run_jobs()
 
 
 INTRA_BUDGET_S = 0.005  # the longest the intra-process queue is emptied before the executor's due events run
@@ -290,6 +292,8 @@ def group_main(roles: list[str], argv: list[str]) -> int:
         rc = EXIT_INTERNAL
     finally:
         ignore_stop_signals()
+        for n in nodes:  # every listener stopped before any node's readers go (identity.ListenerSubscription)
+            n.stop_inputs()
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown()

@@ -19,7 +19,8 @@ from f18_sil.ros.launch import child_env, domain_lease
 pytestmark = pytest.mark.skipif(bool(identity.unavailable()), reason=identity.unavailable() or "")
 
 # The other process: "source N" publishes N numbered messages on /tl/state once matched, then three from a second
-# publisher (not announced); "sink M" publishes one message on /tl/state, then counts /tl/surface_cmd in order.
+# publisher (not announced); "sink M" publishes one message on /tl/state, then counts /tl/surface_cmd in order;
+# "flood S" publishes on /tl/state and /tl/surface_cmd as fast as it can for S seconds.
 HELPER = r'''
 import sys, time, rclpy
 from rclpy.experimental import EventsExecutor
@@ -43,7 +44,18 @@ while len(node.get_publishers_info_by_topic("/tl/surface_cmd")) < (1 if role == 
     ex.spin_once(timeout_sec=0.02)
 time.sleep(0.3)  # the reader's side of the match
 msg = Float64MultiArray()
-if role == "source":
+if role == "flood":
+    other = node.create_publisher(Float64MultiArray, "surface_cmd", itf.LOCKSTEP_QOS)
+    print("FLOODING", flush=True)
+    msg.data = [1.0]
+    t_stop = time.monotonic() + n
+    while time.monotonic() < t_stop:
+        for p in (pub, other):
+            try:
+                p.publish(msg)
+            except Exception:  # a full history (the reader went): go on until the time is up
+                time.sleep(0.001)
+elif role == "source":
     rogue = node.create_publisher(Float64MultiArray, "state", itf.LOCKSTEP_QOS)
     for i in range(n):
         msg.data = [float(i)]
@@ -207,3 +219,68 @@ def test_an_exception_in_a_listener_callback_is_raised_by_the_main_loop(listener
             node.destroy_node()
             ctx.try_shutdown()
     assert len(calls) == 1 and delivery.faulted()  # the messages after the fault were left to the reader
+
+
+# A process with two listener inputs, both flooded from another process, makes a reader during the run as the plant
+# does (delivery.main_loop_job) and destroys everything the way its nodes do (identity.destroy_all), five times
+# over; prints DESTROYED when done.
+DESTROYER = r'''
+import sys, time, rclpy
+from std_msgs.msg import Float64MultiArray
+from f18_sil.ros import delivery, identity, interfaces as itf
+delivery.use_listener(True)
+rclpy.init()
+node = rclpy.create_node("destroyer", namespace="/tl")
+pubs = identity.Publishers()
+pubs.announce({"role": "plant", "publishers": {"/tl/state": sys.argv[1]}})
+pubs.announce({"role": "inner", "publishers": {"/tl/surface_cmd": sys.argv[2]}})
+pubs.freeze()
+got = [0]
+def on(raw):
+    got[0] += 1
+for _ in range(5):
+    subs = [identity.ListenerSubscription(node, Float64MultiArray, t, on, itf.LOCKSTEP_QOS, pubs)
+            for t in ("state", "surface_cmd")]
+    for sub in subs:
+        sub.start()
+    t_end = time.monotonic() + 10
+    while got[0] < 200 and time.monotonic() < t_end:
+        time.sleep(0.01)
+    made = []  # a reader made during the run, as the plant's of a foreign writer's topic
+    delivery.main_loop_job(lambda: made.append(identity.GidReader(node, Float64MultiArray, "imu", itf.LOCKSTEP_QOS)))
+    assert not made  # not yet: the main loop's turn makes it
+    delivery.run_jobs()
+    assert len(made) == 1 and all(s._started for s in subs)  # made, and the listeners running again
+    got[0] = 0
+    while got[0] < 200 and time.monotonic() < t_end + 10:
+        time.sleep(0.01)
+    assert got[0] >= 200, got[0]
+    identity.destroy_all([*subs, *made])
+    got[0] = 0
+print("DESTROYED", flush=True)
+node.destroy_node()
+rclpy.shutdown()
+'''
+
+
+def test_readers_are_made_and_destroyed_while_the_listeners_messages_keep_coming():
+    """Making or deleting a DDS reader (rclpy holds the GIL meanwhile) waits for the participant's lock, which a
+    receive thread holds while it waits for the GIL in an input's callback: a plant whose late commands kept coming
+    hung in its teardown when it destroyed its inputs one after the other. A reader made during the run is made in
+    the main loop's turn with the listeners paused, and at the end all are stopped first, then destroyed: it
+    ends."""
+    with domain_lease() as domain:
+        env = child_env(domain)
+        flood = subprocess.Popen([sys.executable, "-c", HELPER, "flood", "60"], env=env, stdout=subprocess.PIPE,
+                                 text=True)
+        try:
+            gid = flood.stdout.readline().split()[1] if flood.stdout else ""
+            assert flood.stdout is not None and flood.stdout.readline().startswith("FLOODING")
+            # the flood's second publisher's GID is not needed: the state input's callback is the busy one, and a
+            # refused message takes the same path through the callback
+            r = subprocess.run([sys.executable, "-c", DESTROYER, gid, "0" * 32], env=env, capture_output=True,
+                               text=True, timeout=90)
+        finally:
+            flood.kill()
+            flood.wait(timeout=10)
+    assert r.returncode == 0 and "DESTROYED" in r.stdout, r.stdout + r.stderr

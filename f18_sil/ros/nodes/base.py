@@ -201,9 +201,14 @@ class F18Node(Node):
                 and self._inputs_known()):
             self.announce_ready()
 
+    def stop_inputs(self) -> None:
+        """Listener delivery: no input callback from now on (before any node of the process is destroyed)."""
+        for s in self._inputs:
+            if isinstance(s, identity.ListenerSubscription):
+                s.stop()
+
     def destroy_node(self) -> None:
-        for s in [*self._inputs, *([self._status_sub] if hasattr(self, "_status_sub") else [])]:
-            s.destroy()
+        identity.destroy_all([*self._inputs, *([self._status_sub] if hasattr(self, "_status_sub") else [])])
         super().destroy_node()
 
 

@@ -43,7 +43,7 @@ from f18_sil.core.errors import F18SilError
 from f18_sil.core.schedule import inner_fires, outer_fires, run_length
 from f18_sil.core.odometry import NavigationCovariance, attitude, odometry_si, quaternion_xyzw, specific_force_frd
 from f18_sil.core.wire_units import FT_M, LBF_N, SCALE, state_through_wire
-from f18_sil.ros import identity
+from f18_sil.ros import delivery, identity
 from f18_sil.ros import interfaces as itf
 from f18_sil.ros import rosparams
 from f18_sil.ros.barrier import CommandBarrier
@@ -291,16 +291,21 @@ class PlantNode(F18Node):
                 # inputs never see a foreign message: the sentinel counts them)
                 inputs = {s.topic for s in self._inputs if isinstance(s, identity.VerifiedSubscription)}
                 if topic not in self._sentinels and topic not in inputs and not identity.unavailable():
-                    typ = itf.TOPICS[topic if topic == "/clock" else
-                                     topic[len(self.get_namespace().rstrip("/")) + 1:]][0]
-                    self._sentinels[topic] = identity.GidReader(self, typ, topic, itf.SENTINEL_QOS)
-                    if self.intra is not None:  # composed: our own publishers leave it to the foreign one
-                        self.intra.own_dds_reader(topic)
+                    self._sentinels[topic] = None  # made where no listener runs (f18_sil.ros.delivery)
+                    delivery.main_loop_job(lambda topic=topic: self._make_sentinel(topic))
         for topic, reader in self._sentinels.items():
+            if reader is None:
+                continue
             own = self.announced.gids.get(topic)
             for gid, _ in reader.take():
                 if gid != own:
                     self._count_foreign(topic, gid)
+
+    def _make_sentinel(self, topic: str) -> None:
+        typ = itf.TOPICS[topic if topic == "/clock" else topic[len(self.get_namespace().rstrip("/")) + 1:]][0]
+        self._sentinels[topic] = identity.GidReader(self, typ, topic, itf.SENTINEL_QOS)
+        if self.intra is not None:  # composed: our own publishers leave it to the foreign one
+            self.intra.own_dds_reader(topic)
 
     def _name_foreign(self, gid: str, info: Any) -> None:
         """A foreign publisher first seen before its participant's node names arrived (the graph then reports
@@ -336,8 +341,10 @@ class PlantNode(F18Node):
                 "publishers": {g: dict(e) for g, e in self.foreign.items()}}
 
     def destroy_node(self) -> None:
+        self.stop_inputs()  # before any reader goes (f18_sil.ros.delivery)
         for reader in self._sentinels.values():
-            reader.destroy()
+            if reader is not None:
+                reader.destroy()
         self._sentinels.clear()
         super().destroy_node()
 
