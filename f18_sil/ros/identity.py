@@ -21,6 +21,7 @@ import collections
 import ctypes
 import functools
 import os
+import threading
 import time
 from collections.abc import Callable
 from typing import Any
@@ -318,6 +319,8 @@ class VerifiedSubscription:
 
 
 _ON_NEW_MESSAGE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_size_t)  # rcl_event_callback_t
+# Fast DDS threads whose Python thread state is kept (ListenerSubscription._on_new_message)
+_KEPT_THREADS: set[int] = set()
 
 
 class ListenerSubscription(VerifiedSubscription):
@@ -374,6 +377,13 @@ class ListenerSubscription(VerifiedSubscription):
 
         if delivery.faulted():
             return
+        tid = threading.get_ident()
+        if tid not in _KEPT_THREADS:
+            # ctypes makes a Python thread state for each call from a thread Python did not start and drops it at
+            # the return; one more PyGILState_Ensure, never released, keeps it for the thread's life (the bare
+            # round trip between two processes 181-205 us -> 115-148 us: docs/PERFORMANCE.md)
+            _KEPT_THREADS.add(tid)
+            ctypes.pythonapi.PyGILState_Ensure()
         try:
             with delivery.LOCK:
                 reader = self.reader

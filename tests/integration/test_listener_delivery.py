@@ -110,6 +110,7 @@ def test_messages_from_another_process_are_taken_in_the_receive_thread_in_order_
 
     n = 2000
     seen: list[tuple[int, bool, float]] = []
+    calls_here: list[int] = []  # what the thread's own state (a threading.local) counted before each call
     refused: list[str] = []
     with domain_lease() as domain:
         helper = _helper("source", n, domain)
@@ -120,9 +121,13 @@ def test_messages_from_another_process_are_taken_in_the_receive_thread_in_order_
             pubs.freeze()  # the run has started: a publisher not announced is refused
             from rclpy.serialization import deserialize_message
 
+            mine = threading.local()
+
             def on(raw: bytes) -> None:
                 value = deserialize_message(raw, Float64MultiArray).data[0]
                 seen.append((threading.get_ident(), delivery.LOCK._is_owned(), value))  # type: ignore[attr-defined]
+                calls_here.append(getattr(mine, "calls", 0))
+                mine.calls = getattr(mine, "calls", 0) + 1
 
             sub = identity.ListenerSubscription(node, Float64MultiArray, "state", on, itf.LOCKSTEP_QOS, pubs,
                                                 lambda _t, gid, _k: refused.append(gid))
@@ -141,6 +146,8 @@ def test_messages_from_another_process_are_taken_in_the_receive_thread_in_order_
     assert [v for _, _, v in seen] == [float(i) for i in range(n)]  # every message, in order, none of the rogue's
     assert all(owned for _, owned, _ in seen)  # under the process's callback lock
     assert threading.get_ident() not in {t for t, _, _ in seen}  # not in this (the main) thread
+    # the receive thread's Python state lives from one call to the next (ctypes would make one per call)
+    assert calls_here[-1] == sum(1 for t, _, _ in seen if t == seen[-1][0]) - 1
     assert len(refused) == 3 and helper.gid not in refused and sub.refused[refused[0]] == 3
 
 
