@@ -220,8 +220,6 @@ rclpy.init()
 ex = SingleThreadedExecutor() if executor_name == "single" else EventsExecutor()
 msg = Float64MultiArray(); msg.data = [0.0] * 18
 keep = []
-import threading
-kept = threading.local()
 def make(name, sub_topic, pub_topic, on):
     node = Node(name); pub = node.create_publisher(Float64MultiArray, pub_topic, qos)
     if executor_name == "listener":  # taken in Fast DDS's receive thread, as f18_sil.ros.delivery does (bytes)
@@ -231,9 +229,7 @@ def make(name, sub_topic, pub_topic, on):
         on_new = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_size_t)
         reader = identity.GidReader(node, Float64MultiArray, sub_topic, qos)
         def taken(_user_data, _count):
-            if not hasattr(kept, "on"):  # the thread's Python state kept, as ListenerSubscription does
-                ctypes.pythonapi.PyGILState_Ensure()
-                kept.on = True
+            identity.keep_thread_state()  # as ListenerSubscription does
             while (got_one := reader.take_one()) is not None:
                 on(pub, got_one[1])
         keep.append((reader, on_new(taken)))

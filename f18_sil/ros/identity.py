@@ -255,14 +255,23 @@ class VerifiedSubscription:
         self.refused: collections.Counter[str] = collections.Counter()
         self.reader: GidReader | None = None
         self.checked = not unavailable()
-        if self.checked:
-            # the GID reader; the raw subscription below wakes the executor (a copy not in yet is waited for)
-            self.reader = GidReader(node, msg_type, topic, qos)
         self._pending: collections.deque[tuple[str, bytes]] = collections.deque()
         self._held: list[tuple[str | None, bytes]] = []
-        self.sub = node.create_subscription(msg_type, topic, self._on_raw if self.checked else callback, qos,
-                                            raw=True)
+        self._connect(node, msg_type, topic, qos)
         publishers.listeners.append(self._release)
+
+    def _connect(self, node: Any, msg_type: type, topic: str, qos: Any) -> None:
+        """The DDS readers: checked, the GID reader and a raw subscription that wakes the executor (a copy not in
+        yet is waited for); unchecked, the raw subscription alone."""
+        if self.checked:
+            self.reader = GidReader(node, msg_type, topic, qos)
+        self.sub = node.create_subscription(msg_type, topic, self._on_raw if self.checked else self.callback, qos,
+                                            raw=True)
+
+    @property
+    def dds_readers(self) -> int:
+        """How many DDS readers this input has (its node's matching report counts them)."""
+        return 2 if self.checked else 1
 
     def get_publisher_count(self) -> int:
         return self.sub.get_publisher_count()
@@ -319,8 +328,18 @@ class VerifiedSubscription:
 
 
 _ON_NEW_MESSAGE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_size_t)  # rcl_event_callback_t
-# Fast DDS threads whose Python thread state is kept (ListenerSubscription._on_new_message)
-_KEPT_THREADS: set[int] = set()
+_KEPT_THREADS: set[int] = set()  # the threads whose Python thread state is kept (keep_thread_state)
+
+
+def keep_thread_state() -> None:
+    """In a ctypes callback from a thread Python did not start (a Fast DDS thread): keep the thread's Python state
+    for the thread's life. ctypes makes one for each call and drops it at the return; one more PyGILState_Ensure,
+    never released, keeps it (the bare round trip between two processes 181-205 us -> 115-148 us:
+    docs/PERFORMANCE.md)."""
+    tid = threading.get_ident()
+    if tid not in _KEPT_THREADS:
+        _KEPT_THREADS.add(tid)
+        ctypes.pythonapi.PyGILState_Ensure()
 
 
 class ListenerSubscription(VerifiedSubscription):
@@ -329,19 +348,12 @@ class ListenerSubscription(VerifiedSubscription):
     message with its publisher's GID and decides on it there, under :data:`f18_sil.ros.delivery.LOCK`. No
     executor sees it. Messages wait in the reader until :meth:`start` (the node fully built)."""
 
-    def __init__(self, node: Any, msg_type: type, topic: str, callback: Callable[[bytes], None], qos: Any,
-                 publishers: Publishers, on_refused: Callable[[str, str, int], None] | None = None) -> None:
+    dds_readers = 1
+
+    def _connect(self, node: Any, msg_type: type, topic: str, qos: Any) -> None:
         libs = _libs()
         if isinstance(libs, str):
             raise OSError(libs)
-        self.topic = full_topic(node, topic)
-        self.callback = callback
-        self.publishers = publishers
-        self.on_refused = on_refused
-        self.refused = collections.Counter()
-        self.checked = True
-        self._pending = collections.deque()
-        self._held = []
         self.sub = None
         self.reader = GidReader(node, msg_type, topic, qos)
         self._set = libs.rcl.rcl_subscription_set_on_new_message_callback
@@ -350,7 +362,6 @@ class ListenerSubscription(VerifiedSubscription):
         self._count = libs.rcl.rcl_subscription_get_publisher_count
         self._count.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_size_t)]
         self._started = False
-        publishers.listeners.append(self._release)
 
     def get_publisher_count(self) -> int:
         """Through ctypes, which lets go of the GIL: rclpy's call holds it, and while a receive thread waits for the
@@ -377,13 +388,7 @@ class ListenerSubscription(VerifiedSubscription):
 
         if delivery.faulted():
             return
-        tid = threading.get_ident()
-        if tid not in _KEPT_THREADS:
-            # ctypes makes a Python thread state for each call from a thread Python did not start and drops it at
-            # the return; one more PyGILState_Ensure, never released, keeps it for the thread's life (the bare
-            # round trip between two processes 181-205 us -> 115-148 us: docs/PERFORMANCE.md)
-            _KEPT_THREADS.add(tid)
-            ctypes.pythonapi.PyGILState_Ensure()
+        keep_thread_state()
         try:
             with delivery.LOCK:
                 reader = self.reader

@@ -169,10 +169,8 @@ class F18Node(Node):
             self._participant = identity.participant_of(identity.publisher_gid(self._ready_pub))
         reads: dict[str, int] = {}
         for s in self._inputs:
-            if isinstance(s, identity.ListenerSubscription):  # its one reader
-                reads[s.topic] = reads.get(s.topic, 0) + 1
-            elif isinstance(s, identity.VerifiedSubscription):  # its raw subscription and, checked, its GID reader
-                reads[s.topic] = reads.get(s.topic, 0) + (2 if s.checked else 1)
+            if isinstance(s, identity.VerifiedSubscription):  # not an intra-process one
+                reads[s.topic] = reads.get(s.topic, 0) + s.dds_readers
         return identity.endpoint_matching(self, self._participant, reads, self._outputs)
 
     def announce_ready(self) -> None:
