@@ -23,6 +23,7 @@ import os
 import platform
 import re
 import resource
+import itertools
 import subprocess
 import sys
 import time
@@ -207,13 +208,14 @@ def cluster_rows(n_runs: int, duration_s: float, workers: int = 2) -> list[dict]
 
 
 PINGPONG = r'''
-import sys, time, rclpy, rclpy.serialization
+import os, sys, time, rclpy, rclpy.serialization
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from rclpy.qos import QoSProfile, HistoryPolicy, ReliabilityPolicy, DurabilityPolicy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 role, executor_name, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
+ping_topic, pong_topic = "ping" + sys.argv[4], "pong" + sys.argv[4]  # a pair of its own (no earlier run's endpoints)
 qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                  durability=DurabilityPolicy.VOLATILE)
 rclpy.init()
@@ -232,16 +234,18 @@ def make(name, sub_topic, pub_topic, on):
             identity.keep_thread_state()  # as ListenerSubscription does
             while (got_one := reader.take_one()) is not None:
                 on(pub, got_one[1])
-        keep.append((reader, on_new(taken)))
-        libs.rcl.rcl_subscription_set_on_new_message_callback.argtypes = [ctypes.c_void_p, on_new, ctypes.c_void_p]
-        libs.rcl.rcl_subscription_set_on_new_message_callback(reader.handle.pointer, keep[-1][1], None)
+        set_callback = libs.rcl.rcl_subscription_set_on_new_message_callback
+        set_callback.argtypes = [ctypes.c_void_p, on_new, ctypes.c_void_p]
+        keep.append((reader, on_new(taken), set_callback, on_new))
+        set_callback(reader.handle.pointer, keep[-1][1], None)
     else:
         node.create_subscription(Float64MultiArray, sub_topic, lambda m: on(pub, m), qos)
     ex.add_node(node); return pub
 got = [0]
+raw = rclpy.serialization.serialize_message(msg)
 if executor_name == "listener":  # the whole chain in the receive threads; this thread waits for its end
     import threading
-    done, raw = threading.Event(), rclpy.serialization.serialize_message(msg)
+    done = threading.Event()
     def back(pub, m):
         got[0] += 1
         if got[0] < want: pub.publish(raw)
@@ -249,14 +253,34 @@ if executor_name == "listener":  # the whole chain in the receive threads; this 
 else:
     def back(pub, m): got[0] += 1
 def echo(pub, m): pub.publish(m)
+def leave():
+    # as a node process of a launch ends (f18_sil.ros.entry.end_process): no listener callback from here on, and no
+    # static destructors. A receive thread inside a callback when Python finalizes never comes back from it, and
+    # Fast DDS's participant destructor at exit waits for that thread: the ping hung at its exit, its round trip
+    # printed (5 of 16 runs beside two busy loops at SCHED_IDLE; none of 7 since)
+    for reader, _, set_callback, kind in keep:
+        set_callback(reader.handle.pointer, kind(), None)
+    sys.stdout.flush()
+    os._exit(0)
 if role in ("echo", "both"):
-    make("echo", "ping", "pong", echo)
+    make("echo", ping_topic, pong_topic, echo)
 if role in ("ping", "both"):
-    ping = make("ping", "pong", "ping", lambda pub, m: back(pub, m))
+    ping = make("ping", pong_topic, ping_topic, lambda pub, m: back(pub, m))
     t_end = time.monotonic() + 20
     while (ping.get_subscription_count() < 1) and time.monotonic() < t_end:
         ex.spin_once(timeout_sec=0.05)
-    for _ in range(20): ex.spin_once(timeout_sec=0.01)
+    # one exchange before the timing, sent again until it comes back: the echo's writer may match this reader only
+    # after this writer matched the echo's reader, and what it answers before that is lost (VOLATILE)
+    want, first = 1, raw if executor_name == "listener" else msg
+    while got[0] < 1 and time.monotonic() < t_end:
+        ping.publish(first)
+        t_again = time.monotonic() + 0.2
+        while got[0] < 1 and time.monotonic() < t_again:
+            ex.spin_once(timeout_sec=0.01)
+    for _ in range(20): ex.spin_once(timeout_sec=0.01)  # an answer to a repeat lands here, not in the timing
+    got[0] = 0
+    if executor_name == "listener":
+        done.clear()
     t0 = time.perf_counter()
     if executor_name == "listener":
         want = n
@@ -273,6 +297,7 @@ else:
     t_end = time.monotonic() + 60
     while time.monotonic() < t_end:
         ex.spin_once(timeout_sec=0.05)
+leave()
 '''
 
 
@@ -381,16 +406,22 @@ def skeleton_rows(n: int, domain: int) -> list[dict]:
     return rows
 
 
+_PAIRS = itertools.count()
+
+
 def round_trip_us(where: str, executor: str, n: int, env: dict) -> float:
-    """One bare publish/subscribe round trip (``PINGPONG``), in one process or between two, mean over ``n``."""
+    """One bare publish/subscribe round trip (``PINGPONG``), in one process or between two, mean over ``n``. Each
+    measurement has topics of its own, so that it never matches the endpoints a killed echo leaves in the domain's
+    discovery until their lease ends."""
+    pair = f"_{os.getpid()}_{next(_PAIRS)}"
     if where == "one process":
-        out = subprocess.run([sys.executable, "-c", PINGPONG, "both", executor, str(n)], env=env,
+        out = subprocess.run([sys.executable, "-c", PINGPONG, "both", executor, str(n), pair], env=env,
                              capture_output=True, text=True, timeout=120).stdout
     else:
-        echo = subprocess.Popen([sys.executable, "-c", PINGPONG, "echo", executor, str(n)], env=env,
+        echo = subprocess.Popen([sys.executable, "-c", PINGPONG, "echo", executor, str(n), pair], env=env,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
-            out = subprocess.run([sys.executable, "-c", PINGPONG, "ping", executor, str(n)], env=env,
+            out = subprocess.run([sys.executable, "-c", PINGPONG, "ping", executor, str(n), pair], env=env,
                                  capture_output=True, text=True, timeout=120).stdout
         finally:
             echo.kill()
