@@ -18,12 +18,12 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import itertools
 import json
 import os
 import platform
 import re
 import resource
-import itertools
 import subprocess
 import sys
 import time
@@ -256,8 +256,8 @@ def echo(pub, m): pub.publish(m)
 def leave():
     # as a node process of a launch ends (f18_sil.ros.entry.end_process): no listener callback from here on, and no
     # static destructors. A receive thread inside a callback when Python finalizes never comes back from it, and
-    # Fast DDS's participant destructor at exit waits for that thread: the ping hung at its exit, its round trip
-    # printed (5 of 16 runs beside two busy loops at SCHED_IDLE; none of 7 since)
+    # Fast DDS's participant destructor at exit waits for that thread (the ping hung at its exit, its round trip
+    # printed)
     for reader, _, set_callback, kind in keep:
         set_callback(reader.handle.pointer, kind(), None)
     sys.stdout.flush()

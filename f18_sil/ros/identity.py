@@ -26,6 +26,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from f18_sil.ros import delivery
 from f18_sil.ros import interfaces as itf
 
 GID_BYTES = 16  # RMW_GID_STORAGE_SIZE in Jazzy
@@ -375,8 +376,6 @@ class ListenerSubscription(VerifiedSubscription):
 
     def start(self) -> None:
         """Hand the reader's messages to the callback from now on (those waiting already, at once)."""
-        from f18_sil.ros import delivery
-
         if self.reader is not None and not self._started:
             self._started = True
             if self._set(self.reader.handle.pointer, self._on_new, None) != 0:
@@ -384,8 +383,6 @@ class ListenerSubscription(VerifiedSubscription):
             delivery.listening(self, True)
 
     def _on_new_message(self, _user_data: Any, _count: int) -> None:
-        from f18_sil.ros import delivery
-
         if delivery.faulted():
             return
         keep_thread_state()
@@ -400,8 +397,6 @@ class ListenerSubscription(VerifiedSubscription):
     def stop(self) -> None:
         """No callback from now on (rmw waits for one that runs; ctypes lets go of the GIL meanwhile). Called
         outside every callback: one waiting for the lock would hold rmw's lock that this waits for."""
-        from f18_sil.ros import delivery
-
         if self.reader is not None and self._started:
             self._started = False
             self._set(self.reader.handle.pointer, _ON_NEW_MESSAGE(), None)
@@ -417,12 +412,17 @@ class ListenerSubscription(VerifiedSubscription):
             self.reader = None
 
 
-def destroy_all(subs: list[Any]) -> None:
-    """Destroy subscriptions of this module (and intra-process ones): every :class:`ListenerSubscription` stopped
-    first, then each destroyed (:meth:`ListenerSubscription.destroy` says why the order matters)."""
+def stop_all(subs: list[Any]) -> None:
+    """Stop every :class:`ListenerSubscription` among ``subs`` (the others have no callback of their own)."""
     for s in subs:
         if isinstance(s, ListenerSubscription):
             s.stop()
+
+
+def destroy_all(subs: list[Any]) -> None:
+    """Destroy subscriptions of this module (and intra-process ones): every :class:`ListenerSubscription` stopped
+    first, then each destroyed (:meth:`ListenerSubscription.destroy` says why the order matters)."""
+    stop_all(subs)
     for s in subs:
         s.destroy()
 

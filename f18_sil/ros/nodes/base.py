@@ -201,9 +201,7 @@ class F18Node(Node):
 
     def stop_inputs(self) -> None:
         """Listener delivery: no input callback from now on (before any node of the process is destroyed)."""
-        for s in self._inputs:
-            if isinstance(s, identity.ListenerSubscription):
-                s.stop()
+        identity.stop_all(self._inputs)
 
     def destroy_node(self) -> None:
         identity.destroy_all([*self._inputs, *([self._status_sub] if hasattr(self, "_status_sub") else [])])
