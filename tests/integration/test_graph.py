@@ -243,8 +243,10 @@ def test_composed_within_the_process_a_tool_outside_sees_every_loop_message(tmp_
         spinner.start()
         try:
             state, reason, _ = run_composed(setup.manifest, setup.params_file, domain_id=domain)
+            # each topic comes in on its own reader: the last surface commands may still be on their way when
+            # the last state block is in
             t_end = time.monotonic() + 30
-            while (len(got["/f18/state"]) < setup.manifest["expected_counts"]["/f18/state"]
+            while (any(len(got[t]) < setup.manifest["expected_counts"][t] for t in got)
                    and time.monotonic() < t_end):
                 time.sleep(0.02)
         finally:
