@@ -478,9 +478,12 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--real-time", nargs="?", type=float, const=1.0, default=None, metavar="FACTOR",
                     help="pace the plant against the wall clock (FACTOR sim s per wall s, default 1); commands are "
                          "held when late and missed deadlines counted")
-    la.add_argument("--rt-priority", type=int, default=50, metavar="N",
-                    help="with --real-time: run the plant and controller processes at SCHED_FIFO priority N "
-                         "(1..99, default 50 as ros2_control; 0: off); the recorder stays time-shared")
+    la.add_argument("--rt-priority", type=int, default=None, metavar="N",
+                    help="run the plant and controller processes at SCHED_FIFO priority N once they are set up "
+                         "(1..99; 0: time-shared); default 50 with --real-time (as ros2_control), 1 in lockstep, "
+                         "where no time-shared process then preempts the loop (the same results, a faster run); "
+                         "the recorder stays time-shared. Refused by the OS (no CAP_SYS_NICE or RLIMIT_RTPRIO): "
+                         "one line, and the run goes on time-shared")
     la.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",
                     help="serve every topic live to Foxglove over its WebSocket protocol on 127.0.0.1:PORT (default "
                          "8765), from the recorder; with --real-time to watch at flight speed")

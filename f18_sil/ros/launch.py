@@ -50,6 +50,12 @@ DOMAIN_IDS = range(1, 102)  # 0 is the default domain others use; 101 is the las
 #: each of the plant and inner processes. A sample lost on the way is sent again after at most 5 ms instead of at
 #: once; nothing else changes (reliability, the KEEP_ALL back-pressure).
 NACK_SUPPRESSION_NS = 5_000_000
+#: Writers: a heartbeat every 100 ms while a reader has not acknowledged everything (Fast DDS's default: 3 s). A
+#: reader that falls behind (a time-shared recorder beside a loop at SCHED_FIFO, a loaded host) can lose samples at
+#: its shared-memory port, and learns of the gap only from a heartbeat: at 3 s, a recorder on one core beside the
+#: lockstep loop closed its 10 s run with 483 of its 501 /clock messages missing (the plant had gone); at 100 ms
+#: it completed.
+HEARTBEAT_PERIOD_NS = 100_000_000
 
 
 def fastdds_profile(nack_suppression_ns: int = NACK_SUPPRESSION_NS) -> str:
@@ -72,6 +78,7 @@ def fastdds_profile(nack_suppression_ns: int = NACK_SUPPRESSION_NS) -> str:
     <data_writer profile_name="f18_sil_writers" is_default_profile="true">
       <times>
         <nackSupressionDuration><sec>0</sec><nanosec>{int(nack_suppression_ns)}</nanosec></nackSupressionDuration>
+        <heartbeatPeriod><sec>0</sec><nanosec>{HEARTBEAT_PERIOD_NS}</nanosec></heartbeatPeriod>
       </times>
     </data_writer>
   </profiles>
@@ -301,20 +308,44 @@ def _die_with_parent() -> None:
     ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
-def _fifo(priority: int) -> None:
-    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+#: The SCHED_FIFO priority of a launch's plant and controller processes unless ``--rt-priority`` says otherwise:
+#: in real time ros2_control's; in lockstep the lowest, which is enough to keep every time-shared thread (the
+#: recorder's, the launcher's, anything else on the machine) from preempting the loop, and below every real-time
+#: thread of the system. Lockstep between processes: docs/PERFORMANCE.md ("The loop's processes at SCHED_FIFO").
+RT_PRIORITY_REAL_TIME = 50
+RT_PRIORITY_LOCKSTEP = 1
+
+
+def rt_priority_of(requested: int | None, real_time: bool) -> int:
+    """The priority a launch asks for: ``--rt-priority`` if given, else the mode's default."""
+    if requested is not None:
+        return requested
+    return RT_PRIORITY_REAL_TIME if real_time else RT_PRIORITY_LOCKSTEP
 
 
 def rt_priority_allowed(priority: int) -> str | None:
-    """None if a child of this process may run at SCHED_FIFO ``priority``, else why not (no CAP_SYS_NICE, no
-    RLIMIT_RTPRIO, or no SCHED_FIFO on this OS)."""
+    """None if a child of this process may run at SCHED_FIFO ``priority``, else why not (no CAP_SYS_NICE and a
+    lower RLIMIT_RTPRIO, or no SCHED_FIFO on this OS): a forked child tries it and exits with the error number."""
     if not hasattr(os, "SCHED_FIFO"):
         return "this OS has no SCHED_FIFO"
-    try:
-        subprocess.run(["true"], preexec_fn=functools.partial(_fifo, priority), check=True, timeout=10)
-    except (subprocess.SubprocessError, OSError) as exc:
-        return f"SCHED_FIFO priority {priority} refused ({exc})"
-    return None
+    pid = os.fork()
+    if pid == 0:  # the child: the call, then out at once (nothing of the parent's state is touched)
+        code = 0
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        except OSError as exc:
+            code = exc.errno or 1
+        except BaseException:  # noqa: BLE001 - whatever happens, the child must not return into the parent's code
+            code = 1
+        os._exit(code)
+    code = os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])
+    if code == 0:
+        return None
+    import resource
+
+    soft, _ = resource.getrlimit(resource.RLIMIT_RTPRIO)
+    return (f"SCHED_FIFO priority {priority} refused ({os.strerror(code) if code > 0 else f'exit {code}'}; this "
+            f"process has no CAP_SYS_NICE, and RLIMIT_RTPRIO is {soft})")
 
 
 def describe_exit(rc: int) -> str:
@@ -511,9 +542,9 @@ def launch_processes(setup: RunSetup, domain_id: int, timeout_s: float, log_dir:
             name = "+".join(group) if role in group else role
             names[role] = name
             logs[name] = open(log_dir / f"{name}.log", "w")
-            # real time: the loop's nodes go to SCHED_FIFO once started (f18_sil.ros.run.raise_priority); the
-            # recorder stays time-shared (KEEP_ALL buffers it)
-            prio = rt_priority if real_time_factor and role != "recorder" else 0
+            # the loop's nodes go to SCHED_FIFO once set up (f18_sil.ros.run.raise_priority); the recorder stays
+            # time-shared (KEEP_ALL buffers it, and in lockstep holds the writers back when it falls behind)
+            prio = rt_priority if role != "recorder" else 0
             procs[role] = subprocess.Popen(node_command(role, setup, real_time_factor=real_time_factor,
                                                         group=group if role in group else (),
                                                         user=swaps.nodes.get(role, "")),
@@ -605,7 +636,7 @@ def _check_launch_args(args: Any) -> tuple[sc.Scenario, tuple[str, ...], dict[st
     if set(swapped) & set(group):
         raise sc.ScenarioError(f"--group = {','.join(group)} holds {', '.join(sorted(set(swapped) & set(group)))}, "
                                "which --node/--external give to the user's node")
-    if not 0 <= args.rt_priority <= 99:
+    if args.rt_priority is not None and not 0 <= args.rt_priority <= 99:
         raise sc.ScenarioError(f"--rt-priority = {args.rt_priority} is out of range; allowed: 0 (off) .. 99")
     if args.real_time is not None and not (math.isfinite(args.real_time) and 0.0 < args.real_time <= 100.0):
         raise sc.ScenarioError(f"--real-time = {args.real_time} is out of range; allowed: (0, 100] sim s per wall s")
@@ -725,13 +756,13 @@ def cmd_launch(args: Any) -> int:
     except F18SilError as exc:
         print(f"f18-sil launch: {exc}", file=sys.stderr)
         return 2
-    rt_priority = 0
-    if args.real_time:
-        rt_priority = args.rt_priority
-        why = rt_priority_allowed(rt_priority) if rt_priority else None
-        if why:
-            print(f"f18-sil launch: {why}: the nodes run time-shared (expect more missed deadlines)", file=sys.stderr)
-            rt_priority = 0
+    rt_priority = rt_priority_of(args.rt_priority, bool(args.real_time))
+    why = rt_priority_allowed(rt_priority) if rt_priority else None
+    if why:
+        print(f"f18-sil launch: {why}: the nodes run time-shared ("
+              + ("expect more missed deadlines)" if args.real_time else "the same results, a slower loop)"),
+              file=sys.stderr)
+        rt_priority = 0
     if args.engine == "fast":
         from f18_sil.core.closed_loop import warm_up
 
@@ -916,7 +947,7 @@ def format_loop_stats(st: dict[str, Any]) -> str:
     lines = [f"loop timing: {st.get('sim_s', 0):.2f} s simulated in {st.get('wall_s', 0):.2f} s wall "
              f"(x{st.get('real_time_factor_achieved', 0):.2f} real time"
              + (f", requested x{st['real_time_factor_requested']:g}" if st.get("real_time_factor_requested") else
-                ", lockstep") + ")"]
+                ", lockstep") + (f", {st['scheduling']}" if st.get("scheduling") else "") + ")"]
     for loop in ("inner", "outer"):
         d = st.get(loop, {})
         lat, per = d.get("latency", {}), d.get("period", {})

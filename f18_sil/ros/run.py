@@ -105,10 +105,14 @@ def wait_for_readers(node: Any, budget_s: float) -> None:
     for all (short after an abort, when a reader may be the node that died: a dead reader never acknowledges).
     A recorded run waits no longer than its recorder stays: the recorder leaves once it has every message or was
     stopped, and what the other readers have not acknowledged by then is only the acknowledgement (Fast DDS asks
-    for one with its periodic heartbeat, every 3 s by default; the sample itself went out at once)."""
+    for one with its periodic heartbeat, every 100 ms in a launch (f18_sil.ros.launch.HEARTBEAT_PERIOD_NS), 3 s by
+    Fast DDS's default; the sample itself went out at once)."""
     deadline = time.monotonic() + budget_s
     recorded = bool(node.get_parameter("wait_for_recorder").value)
-    pending = [node.pub_status, node.pub_state, node.pub_clock]
+    # every writer of the plant's: one whose last samples a lagging reader has not yet had (lost at its
+    # shared-memory port and asked for again) takes them along when it goes
+    pending = [node.pub_status, node.pub_state, node.pub_outer_state, node.pub_clock, node.pub_odom, node.pub_nav_odom,
+               node.pub_imu]
     while pending and time.monotonic() < deadline:
         pending = [p for p in pending if not p.wait_for_all_acked(
             rclpy.duration.Duration(seconds=min(ACK_POLL_S, max(0.0, deadline - time.monotonic()))))]

@@ -69,6 +69,8 @@ def test_a_launch_gives_its_processes_its_fastdds_profile_unless_the_user_names_
     writer = ET.parse(path).getroot().find("d:profiles/d:data_writer", ns)
     assert writer is not None and writer.get("is_default_profile") == "true"
     assert writer.find("d:times/d:nackSupressionDuration/d:nanosec", ns).text == "5000000"
+    beat = writer.find("d:times/d:heartbeatPeriod", ns)
+    assert (beat.find("d:sec", ns).text, beat.find("d:nanosec", ns).text) == ("0", "100000000")
     code = ("import rclpy; rclpy.init(); n = rclpy.create_node('probe'); "
             "p = n.get_parameter('use_sim_time'); n.destroy_node(); rclpy.shutdown(); print('ok')")
     env = dict(os.environ, ROS_DOMAIN_ID="99", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", **fastdds_env(setup))

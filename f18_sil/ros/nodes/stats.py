@@ -2,10 +2,22 @@
 
 from __future__ import annotations
 
+import os
 from array import array
 from typing import Any
 
 import numpy as np
+
+
+def thread_scheduling() -> str:
+    """How the calling thread is scheduled, as a loop's timing is read with it: ``SCHED_FIFO <priority>`` (the
+    launcher's ``--rt-priority``, f18_sil.ros.run.raise_priority) or ``time-shared``."""
+    try:
+        if hasattr(os, "SCHED_FIFO") and os.sched_getscheduler(0) == os.SCHED_FIFO:
+            return f"SCHED_FIFO {os.sched_getparam(0).sched_priority}"
+    except OSError:
+        pass
+    return "time-shared"
 
 
 class LoopStats:
@@ -54,7 +66,7 @@ class LoopStats:
 
         out: dict[str, Any] = {"wall_s": wall_s, "sim_s": sim_s,
                                "real_time_factor_achieved": sim_s / wall_s if wall_s > 0 else 0.0,
-                               "real_time_factor_requested": rt_factor}
+                               "real_time_factor_requested": rt_factor, "scheduling": thread_scheduling()}
         for loop in ("inner", "outer"):
             per = np.diff(np.asarray(self.arrivals[loop], dtype=float))
             d = {"latency": pct(self.latency[loop]), "period": pct(per),
