@@ -109,10 +109,9 @@ def wait_for_readers(node: Any, budget_s: float) -> None:
     Fast DDS's default; the sample itself went out at once)."""
     deadline = time.monotonic() + budget_s
     recorded = bool(node.get_parameter("wait_for_recorder").value)
-    # every writer of the plant's: one whose last samples a lagging reader has not yet had (lost at its
-    # shared-memory port and asked for again) takes them along when it goes
-    pending = [node.pub_status, node.pub_state, node.pub_outer_state, node.pub_clock, node.pub_odom, node.pub_nav_odom,
-               node.pub_imu]
+    # every writer of the plant's, not only those of the loop: one whose last samples a lagging reader has not yet
+    # had (lost at its shared-memory port and asked for again) takes them along when it goes
+    pending = node.writers()
     while pending and time.monotonic() < deadline:
         pending = [p for p in pending if not p.wait_for_all_acked(
             rclpy.duration.Duration(seconds=min(ACK_POLL_S, max(0.0, deadline - time.monotonic()))))]

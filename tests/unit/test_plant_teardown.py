@@ -31,10 +31,17 @@ class Pub:
 
 
 class Node:
+    """The plant's status, state and /clock writers, acknowledged as ``acked_after`` says, and its four others
+    (outer_state, odom, nav/odom, imu) acknowledged at the first wait."""
+
     def __init__(self, clock: Clock, recorded: bool, acked_after: tuple, recorder_polls: int | None) -> None:
         self.recorded, self.recorder_polls, self.looks = recorded, recorder_polls, 0
         self.pub_status, self.pub_state, self.pub_clock = (
             Pub(clock, t, a) for t, a in zip(("/f18/run_status", "/f18/state", "/clock"), acked_after))
+        self.others = [Pub(clock, t, 1) for t in ("/f18/outer_state", "/f18/odom", "/f18/nav/odom", "/f18/imu")]
+
+    def writers(self) -> list:
+        return [self.pub_status, self.pub_state, self.pub_clock, *self.others]
 
     def get_parameter(self, name: str):
         assert name == "wait_for_recorder"
@@ -83,3 +90,13 @@ def test_the_budget_bounds_the_wait_and_the_last_step_is_what_is_left(clock):
     assert node.pub_status.waits + node.pub_state.waits + node.pub_clock.waits == pytest.approx(
         [run.ACK_POLL_S, run.ACK_POLL_S, 0.5 * run.ACK_POLL_S], abs=1e-9)
     assert clock.t_s - 100.0 == pytest.approx(2.5 * run.ACK_POLL_S, abs=1e-9)
+
+
+def test_a_writer_of_a_tool_topic_not_yet_acknowledged_keeps_the_wait(clock):
+    """imu's last samples not yet acknowledged (a recorder behind asks for them again): the plant waits for them
+    too, though its loop writers are acknowledged."""
+    node = Node(clock, recorded=False, acked_after=(1, 1, 1), recorder_polls=None)
+    imu = node.others[-1]
+    imu.acked_after = 5
+    run.wait_for_readers(node, budget_s=5.0)
+    assert len(imu.waits) == 5 and clock.t_s - 100.0 == pytest.approx(4 * run.ACK_POLL_S)

@@ -90,6 +90,10 @@ class F18Node(Node):
             return self.intra.publisher(identity.full_topic(self, topic), itf.BlockingPublisher(pub))
         return itf.BlockingPublisher(pub)
 
+    def writers(self) -> list[Any]:
+        """Every writer of the node's topics (the rclpy publishers, as made by :meth:`_pub`)."""
+        return list(self._all_pubs)
+
     def _writers_matched(self) -> bool:
         """Every lockstep writer has matched every QoS-compatible reader the ROS graph knows on its topic. Discovery
         matches the two sides separately: a reader that sees the writer (and says ``ready``) may not be seen by the
