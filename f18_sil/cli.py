@@ -480,10 +480,11 @@ def build_parser() -> argparse.ArgumentParser:
                          "held when late and missed deadlines counted")
     la.add_argument("--rt-priority", type=int, default=None, metavar="N",
                     help="run the plant and controller processes at SCHED_FIFO priority N once they are set up "
-                         "(1..99; 0: time-shared); default 50 with --real-time (as ros2_control), 1 in lockstep, "
-                         "where no time-shared process then preempts the loop (the same results, a faster run); "
-                         "the recorder stays time-shared. Refused by the OS (no CAP_SYS_NICE or RLIMIT_RTPRIO): "
-                         "one line, and the run goes on time-shared")
+                         "(1..99; 0: time-shared); default 50 with --real-time (as ros2_control), 0 in lockstep, "
+                         "where N (1 is enough) keeps time-shared processes from preempting the loop: the same "
+                         "results, a loop about a quarter shorter, and a risk of a livelock if the recorder falls "
+                         "far behind (docs/PERFORMANCE.md). The recorder stays time-shared. Refused by the OS (no "
+                         "CAP_SYS_NICE or RLIMIT_RTPRIO): one line, and the run goes on time-shared")
     la.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",
                     help="serve every topic live to Foxglove over its WebSocket protocol on 127.0.0.1:PORT (default "
                          "8765), from the recorder; with --real-time to watch at flight speed")

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import functools
 import itertools
 import json
 import os
@@ -242,9 +241,6 @@ def make(name, sub_topic, pub_topic, on):
     else:
         node.create_subscription(Float64MultiArray, sub_topic, lambda m: on(pub, m), qos)
     ex.add_node(node); return pub
-prio = int(os.environ.get("F18_RT_PRIORITY", "0") or 0)  # as a launch's nodes (f18_sil.ros.run.raise_priority)
-for tid in os.listdir("/proc/self/task") if prio else ():
-    os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(prio))
 got = [0]
 raw = rclpy.serialization.serialize_message(msg)
 if executor_name == "listener":  # the whole chain in the receive threads; this thread waits for its end
@@ -652,24 +648,14 @@ def adjacent_bound_us(where: str, n: int) -> float:
     bench can differ from the one a row meets minutes later (195 to 898 us across processes within one evening
     here), and a ratio to it then says more about the host than about the graph. As the row's loop goes: between
     processes taken in the receive threads with the launch's Fast DDS profile (f18_sil.ros.delivery), within one
-    process through the EventsExecutor; at the scheduling of a lockstep launch's nodes (SCHED_FIFO 1 where the OS
-    allows it: f18_sil.ros.launch.RT_PRIORITY_LOCKSTEP)."""
+    process through the EventsExecutor."""
     from f18_sil.ros.launch import child_env, domain_lease
 
-    fifo = {"F18_RT_PRIORITY": str(_lockstep_priority())}
     with domain_lease() as d:
         if where == "two processes":
             with launch_profile_env(d) as env:
-                return round_trip_us(where, "listener", n, dict(env, **fifo))
-        return round_trip_us(where, "events", n, dict(child_env(d), **fifo))
-
-
-@functools.cache
-def _lockstep_priority() -> int:
-    """The SCHED_FIFO priority a lockstep launch gives its nodes here (0: the OS refuses it, they run time-shared)."""
-    from f18_sil.ros.launch import RT_PRIORITY_LOCKSTEP, rt_priority_allowed
-
-    return 0 if rt_priority_allowed(RT_PRIORITY_LOCKSTEP) else RT_PRIORITY_LOCKSTEP
+                return round_trip_us(where, "listener", n, env)
+        return round_trip_us(where, "events", n, child_env(d))
 
 
 def graph_rows(duration_s: float, n_round_trips: int, work: Path, max_steal_pct: float | None = None,

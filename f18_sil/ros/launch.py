@@ -51,10 +51,10 @@ DOMAIN_IDS = range(1, 102)  # 0 is the default domain others use; 101 is the las
 #: once; nothing else changes (reliability, the KEEP_ALL back-pressure).
 NACK_SUPPRESSION_NS = 5_000_000
 #: Writers: a heartbeat every 100 ms while a reader has not acknowledged everything (Fast DDS's default: 3 s). A
-#: reader that falls behind (a time-shared recorder beside a loop at SCHED_FIFO, a loaded host) can lose samples at
-#: its shared-memory port, and learns of the gap only from a heartbeat: at 3 s, a recorder on one core beside the
-#: lockstep loop closed its 10 s run with 483 of its 501 /clock messages missing (the plant had gone); at 100 ms
-#: it completed.
+#: reader that falls behind (a loaded host; the recorder beside a loop at SCHED_FIFO) can lose samples at its
+#: shared-memory port, and learns of the gap only from a heartbeat: at 3 s, a recorder on one core beside the
+#: lockstep loop at SCHED_FIFO closed its 10 s run with 483 of its 501 /clock messages missing (the plant had
+#: gone); at 100 ms it completed.
 HEARTBEAT_PERIOD_NS = 100_000_000
 
 
@@ -309,18 +309,17 @@ def _die_with_parent() -> None:
 
 
 #: The SCHED_FIFO priority of a launch's plant and controller processes unless ``--rt-priority`` says otherwise:
-#: in real time ros2_control's; in lockstep the lowest, which is enough to keep every time-shared thread (the
-#: recorder's, the launcher's, anything else on the machine) from preempting the loop, and below every real-time
-#: thread of the system. Lockstep between processes: docs/PERFORMANCE.md ("The loop's processes at SCHED_FIFO").
+#: ros2_control's in real time; none in lockstep, where the priority is the user's choice: it shortens the loop by
+#: about a quarter, and it can livelock a run whose recorder falls behind (docs/PERFORMANCE.md, "The loop's
+#: processes at SCHED_FIFO").
 RT_PRIORITY_REAL_TIME = 50
-RT_PRIORITY_LOCKSTEP = 1
 
 
 def rt_priority_of(requested: int | None, real_time: bool) -> int:
     """The priority a launch asks for: ``--rt-priority`` if given, else the mode's default."""
     if requested is not None:
         return requested
-    return RT_PRIORITY_REAL_TIME if real_time else RT_PRIORITY_LOCKSTEP
+    return RT_PRIORITY_REAL_TIME if real_time else 0
 
 
 def rt_priority_allowed(priority: int) -> str | None:

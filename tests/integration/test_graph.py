@@ -18,7 +18,7 @@ from f18_sil.core import scenario as sc
 from f18_sil.core.closed_loop import simulate
 from f18_sil.core.metrics import metrics_of_run
 from f18_sil.core.wire_units import STATE_SCALE, as_recorded
-from f18_sil.ros.launch import RT_PRIORITY_LOCKSTEP, domain_lease, prepare_run, rt_priority_allowed
+from f18_sil.ros.launch import domain_lease, prepare_run, rt_priority_allowed
 from f18_sil.ros.run import run_composed
 from f18_sim.core.engine import thrust_available
 from f18_sim.core.eom import Plant
@@ -272,15 +272,14 @@ def _launch(tmp_path, tag, extra, args=(), env=None):
 
 
 @functools.cache
-def _lockstep_scheduling() -> str:
-    """What a lockstep launch's loop runs at by default: SCHED_FIFO 1 where the OS allows it (f18_sil.ros.launch)."""
-    return "time-shared" if rt_priority_allowed(RT_PRIORITY_LOCKSTEP) else f"SCHED_FIFO {RT_PRIORITY_LOCKSTEP}"
+def _fifo_scheduling(priority: int) -> str:
+    """What a launch with ``--rt-priority priority`` reports: SCHED_FIFO where the OS allows it, else time-shared."""
+    return "time-shared" if rt_priority_allowed(priority) else f"SCHED_FIFO {priority}"
 
 
-def _check_launch(proc, tmp_path, tag, extra, scheduling=None):
+def _check_launch(proc, tmp_path, tag, extra, scheduling="time-shared"):
     """The launch ended well, with the core's run in its bag, the scheduling its plant reported (the results do not
-    depend on it; by default the lockstep default's), its progress, metrics and no scratch files left."""
-    scheduling = scheduling or _lockstep_scheduling()
+    depend on it), its progress, metrics and no scratch files left."""
     out, _ = proc.communicate(timeout=180)
     assert proc.returncode == 0, out
     bag = next((tmp_path / tag).iterdir())
@@ -304,37 +303,15 @@ def test_a_launch_with_the_executors_delivery_equals_the_core(tmp_path):
 
 def test_two_multiprocess_launches_at_once_do_not_see_each_other(tmp_path):
     """Each node its own process, as ros2 run starts it (the loop inputs taken in Fast DDS's receive threads:
-    f18_sil.ros.delivery); two launches side by side with different settings, one of them time-shared."""
+    f18_sil.ros.delivery); two launches side by side with different settings, one time-shared (the default), one
+    with its loop's nodes at SCHED_FIFO 1."""
     a_set, b_set = SETTING, ["uncertainty.factor=1.2"]
-    a, b = _launch(tmp_path, "a", a_set), _launch(tmp_path, "b", b_set, ["--rt-priority", "0"])
+    a, b = _launch(tmp_path, "a", a_set), _launch(tmp_path, "b", b_set, ["--rt-priority", "1"])
     out_a = _check_launch(a, tmp_path, "a", a_set)
-    out_b = _check_launch(b, tmp_path, "b", b_set, scheduling="time-shared")
+    out_b = _check_launch(b, tmp_path, "b", b_set, scheduling=_fifo_scheduling(1))
     dom = [line.split("ROS_DOMAIN_ID=")[1].split(",")[0] for line in (out_a + out_b).splitlines()
            if "ROS_DOMAIN_ID=" in line]
     assert len(dom) == 2 and dom[0] != dom[1]
-
-
-def test_a_launch_on_one_core_completes_with_every_message(tmp_path):
-    """Every process of the launch on one core: the loop's nodes at SCHED_FIFO (where the OS allows it) take the
-    core whenever they have work, so the time-shared recorder falls behind and loses samples at its shared-memory
-    port. The writers' 100 ms heartbeat (f18_sil.ros.launch.HEARTBEAT_PERIOD_NS) tells it of the gaps, and the
-    plant waits for the acknowledgement of every one of its writers before it goes: the bag has every message
-    (with neither, 2 of 3 runs of this test failed; with the heartbeat alone, 1 of 4 such launches closed with 75
-    imu messages missing)."""
-    core = min(os.sched_getaffinity(0))
-    scen = sc.load("paper-fc1-turn", ["duration_s=10"])
-    cmd = [sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--set", "duration_s=10", "--no-plots",
-           "--bag-dir", str(tmp_path), "--timeout", "120"]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=240,
-                       preexec_fn=lambda: os.sched_setaffinity(0, {core}))
-    assert r.returncode == 0, r.stdout + r.stderr
-    bag = next(tmp_path.iterdir())
-    contents = read_bag(bag)
-    assert contents.end_state == "COMPLETED" and contents.loop_stats["scheduling"] == _lockstep_scheduling()
-    expected = prepare_run(scen, tmp_path / "expected").manifest["expected_counts"]
-    ready = "/f18/ready"  # each node announces itself again whenever its matching changes: at least once
-    assert contents.counts[ready] >= expected.pop(ready)
-    assert {t: contents.counts.get(t, 0) for t in expected} == expected
 
 
 @pytest.mark.parametrize("layout", [["--composed"], ["--composed", "--composed-over-dds"]],

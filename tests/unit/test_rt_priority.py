@@ -9,13 +9,13 @@ import sys
 
 import pytest
 
-from f18_sil.ros.launch import RT_PRIORITY_LOCKSTEP, RT_PRIORITY_REAL_TIME, rt_priority_allowed, rt_priority_of
+from f18_sil.ros.launch import RT_PRIORITY_REAL_TIME, rt_priority_allowed, rt_priority_of
 from f18_sil.ros.nodes.stats import thread_scheduling
 
 
 def test_each_mode_has_its_default_and_an_explicit_priority_wins():
-    assert (RT_PRIORITY_LOCKSTEP, RT_PRIORITY_REAL_TIME) == (1, 50)
-    assert rt_priority_of(None, real_time=False) == 1 and rt_priority_of(None, real_time=True) == 50
+    assert RT_PRIORITY_REAL_TIME == 50
+    assert rt_priority_of(None, real_time=False) == 0 and rt_priority_of(None, real_time=True) == 50
     assert rt_priority_of(0, real_time=False) == 0 and rt_priority_of(7, real_time=True) == 7
 
 
