@@ -1,7 +1,6 @@
 """The ROS 2 graph: real nodes in-process (one executor) against the core's multirate run, bag contents, replay,
 the multi-process launcher, and two launches at once. Each test leases its own ROS domain."""
 
-import functools
 import json
 import re
 import os
@@ -271,12 +270,6 @@ def _launch(tmp_path, tag, extra, args=(), env=None):
                             env=None if env is None else {**os.environ, **env})
 
 
-@functools.cache
-def _fifo_scheduling(priority: int) -> str:
-    """What a launch with ``--rt-priority priority`` reports: SCHED_FIFO where the OS allows it, else time-shared."""
-    return "time-shared" if rt_priority_allowed(priority) else f"SCHED_FIFO {priority}"
-
-
 def _check_launch(proc, tmp_path, tag, extra, scheduling="time-shared"):
     """The launch ended well, with the core's run in its bag, the scheduling its plant reported (the results do not
     depend on it), its progress, metrics and no scratch files left."""
@@ -303,15 +296,22 @@ def test_a_launch_with_the_executors_delivery_equals_the_core(tmp_path):
 
 def test_two_multiprocess_launches_at_once_do_not_see_each_other(tmp_path):
     """Each node its own process, as ros2 run starts it (the loop inputs taken in Fast DDS's receive threads:
-    f18_sil.ros.delivery); two launches side by side with different settings, one time-shared (the default), one
-    with its loop's nodes at SCHED_FIFO 1."""
+    f18_sil.ros.delivery); two launches side by side with different settings."""
     a_set, b_set = SETTING, ["uncertainty.factor=1.2"]
-    a, b = _launch(tmp_path, "a", a_set), _launch(tmp_path, "b", b_set, ["--rt-priority", "1"])
+    a, b = _launch(tmp_path, "a", a_set), _launch(tmp_path, "b", b_set)
     out_a = _check_launch(a, tmp_path, "a", a_set)
-    out_b = _check_launch(b, tmp_path, "b", b_set, scheduling=_fifo_scheduling(1))
+    out_b = _check_launch(b, tmp_path, "b", b_set)
     dom = [line.split("ROS_DOMAIN_ID=")[1].split(",")[0] for line in (out_a + out_b).splitlines()
            if "ROS_DOMAIN_ID=" in line]
     assert len(dom) == 2 and dom[0] != dom[1]
+
+
+def test_a_launch_at_rt_priority_1_runs_its_loop_at_sched_fifo_and_equals_the_core(tmp_path):
+    """``--rt-priority 1`` in lockstep: the plant reports SCHED_FIFO 1 (time-shared where the OS refuses it), and
+    the run is the core's bit for bit. Alone, not beside another launch: the loop's threads at SCHED_FIFO must not
+    hold every core (docs/PERFORMANCE.md)."""
+    expected = "time-shared" if rt_priority_allowed(1) else "SCHED_FIFO 1"
+    _check_launch(_launch(tmp_path, "f", SETTING, ["--rt-priority", "1"]), tmp_path, "f", SETTING, scheduling=expected)
 
 
 @pytest.mark.parametrize("layout", [["--composed"], ["--composed", "--composed-over-dds"]],
