@@ -479,12 +479,13 @@ def build_parser() -> argparse.ArgumentParser:
                     help="pace the plant against the wall clock (FACTOR sim s per wall s, default 1); commands are "
                          "held when late and missed deadlines counted")
     la.add_argument("--rt-priority", type=int, default=None, metavar="N",
-                    help="run the plant and controller processes at SCHED_FIFO priority N once they are set up "
-                         "(1..99; 0: time-shared); default 50 with --real-time (as ros2_control), 0 in lockstep, "
-                         "where N (1 is enough) keeps time-shared processes from preempting the loop: the same "
-                         "results, a loop about a quarter shorter, and a risk of a livelock if the recorder falls "
-                         "far behind (docs/PERFORMANCE.md). The recorder stays time-shared. Refused by the OS (no "
-                         "CAP_SYS_NICE or RLIMIT_RTPRIO): one line, and the run goes on time-shared")
+                    help="run the loop's threads of the plant and controller processes (their main and Fast DDS "
+                         "receive threads) at SCHED_FIFO priority N once they are set up (1..99; 0: time-shared); "
+                         "default 50 with --real-time (as ros2_control), 1 in lockstep, where it keeps time-shared "
+                         "threads from preempting the loop: the same results, a loop about a quarter shorter "
+                         "(docs/PERFORMANCE.md). The recorder stays time-shared. Refused by the OS (no CAP_SYS_NICE "
+                         "or RLIMIT_RTPRIO): the run goes on time-shared, with one line saying why if N was given "
+                         "or in real time")
     la.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",
                     help="serve every topic live to Foxglove over its WebSocket protocol on 127.0.0.1:PORT (default "
                          "8765), from the recorder; with --real-time to watch at flight speed")

@@ -308,18 +308,19 @@ def _die_with_parent() -> None:
     ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
-#: The SCHED_FIFO priority of a launch's plant and controller processes unless ``--rt-priority`` says otherwise:
-#: ros2_control's in real time; none in lockstep, where the priority is the user's choice: it shortens the loop by
-#: about a quarter, and it can livelock a run whose recorder falls behind (docs/PERFORMANCE.md, "The loop's
-#: processes at SCHED_FIFO").
+#: The SCHED_FIFO priority of the loop's threads in a launch's plant and controller processes (their main and Fast
+#: DDS receive threads: f18_sil.ros.run.fifo_threads) unless ``--rt-priority`` says otherwise: ros2_control's in
+#: real time; in lockstep the lowest, enough to keep time-shared threads from preempting the loop (the same
+#: results, a loop about a quarter shorter: docs/PERFORMANCE.md, "The loop's processes at SCHED_FIFO").
 RT_PRIORITY_REAL_TIME = 50
+RT_PRIORITY_LOCKSTEP = 1
 
 
 def rt_priority_of(requested: int | None, real_time: bool) -> int:
     """The priority a launch asks for: ``--rt-priority`` if given, else the mode's default."""
     if requested is not None:
         return requested
-    return RT_PRIORITY_REAL_TIME if real_time else 0
+    return RT_PRIORITY_REAL_TIME if real_time else RT_PRIORITY_LOCKSTEP
 
 
 def rt_priority_allowed(priority: int) -> str | None:
@@ -757,10 +758,12 @@ def cmd_launch(args: Any) -> int:
         return 2
     rt_priority = rt_priority_of(args.rt_priority, bool(args.real_time))
     why = rt_priority_allowed(rt_priority) if rt_priority else None
-    if why:
+    # lockstep's default refused (no CAP_SYS_NICE): said by the loop timing line only, the results being the same
+    if why and (args.rt_priority is not None or args.real_time):
         print(f"f18-sil launch: {why}: the nodes run time-shared ("
               + ("expect more missed deadlines)" if args.real_time else "the same results, a slower loop)"),
               file=sys.stderr)
+    if why:
         rt_priority = 0
     if args.engine == "fast":
         from f18_sil.core.closed_loop import warm_up

@@ -12,7 +12,9 @@ from __future__ import annotations
 import argparse
 import gc
 import os
+import re
 import sys
+import threading
 import time
 import traceback
 from pathlib import Path
@@ -147,17 +149,49 @@ def freeze_heap() -> None:
     gc.enable()
 
 
+#: The threads of Fast DDS (2.14 names them) that take the loop's messages off the transport and, with the
+#: listener delivery (f18_sil.ros.delivery), run its callbacks: ``dds.shm.<port>`` and ``dds.udp.<port>``.
+FASTDDS_RECEIVE_THREAD = re.compile(r"dds\.(shm|udp|tcp)\.\d+")
+
+
+def fifo_threads(threads: dict[int, str], caller: int) -> set[int]:
+    """Of a process's threads (id -> name), those :func:`raise_priority` moves to SCHED_FIFO: the calling thread
+    (the executor's, and a real-time plant's pacing) and Fast DDS's receive threads. Fast DDS's other threads stay
+    time-shared: its asynchronous writer (``dds.asyn.*``) retries a sample it could not deliver (a reader's
+    shared-memory port full) and waits for a writer's lock in a loop without sleeping (FlowControllerImpl::run),
+    so at SCHED_FIFO it keeps from the core the very threads it waits for (the writer's, the slow reader's);
+    its event thread, the shared-memory watchdog and rclpy's threads need no priority. Where no thread has a
+    Fast DDS name (another RMW), every thread is moved, as none can be told apart."""
+    receive = {tid for tid, name in threads.items() if FASTDDS_RECEIVE_THREAD.fullmatch(name)}
+    if not receive:
+        return set(threads)
+    return receive | ({caller} if caller in threads else set())
+
+
+def _thread_names() -> dict[int, str]:
+    names = {}
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            names[int(tid)] = Path(f"/proc/self/task/{tid}/comm").read_text().strip()
+        except (OSError, ValueError):  # a thread that ended meanwhile
+            continue
+    return names
+
+
 def raise_priority() -> int:
-    """Real time: move every thread of this process (the executor's and the DDS threads) to SCHED_FIFO at the
-    priority in ``F18_RT_PRIORITY`` (set by the launcher; 0 or unset: stay time-shared). Called once the nodes are
-    built, so that imports and start-up never run at real-time priority (the kernel throttles a FIFO task that
-    keeps the CPU). Returns the priority in force."""
+    """Move the loop's threads of this process (:func:`fifo_threads`) to SCHED_FIFO at the priority in
+    ``F18_RT_PRIORITY`` (set by the launcher; 0 or unset: stay time-shared). Called once the nodes are built, so
+    that imports and start-up never run at real-time priority (the kernel throttles a FIFO task that keeps the
+    CPU). Returns the priority in force."""
     prio = int(os.environ.get("F18_RT_PRIORITY", "0") or 0)
     if not prio or not hasattr(os, "SCHED_FIFO"):
         return 0
     try:
-        for tid in os.listdir("/proc/self/task"):
-            os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(prio))
+        for tid in sorted(fifo_threads(_thread_names(), threading.get_native_id())):
+            try:
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(prio))
+            except ProcessLookupError:  # ended meanwhile
+                continue
     except (OSError, ValueError) as exc:
         print(f"real-time priority {prio} refused: {exc}; running time-shared", file=sys.stderr, flush=True)
         return 0

@@ -2,8 +2,11 @@
 the multi-process launcher, and two launches at once. Each test leases its own ROS domain."""
 
 import json
-import re
 import os
+import re
+import resource
+import shlex
+import shutil
 import subprocess
 import sys
 import time
@@ -263,14 +266,23 @@ def test_composed_within_the_process_a_tool_outside_sees_every_loop_message(tmp_
     assert got == in_bag
 
 
+def _launch_cmd(tmp_path, tag, extra, args=()):
+    return [sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--set", "duration_s=2", "--bag-dir",
+            str(tmp_path / tag), "--timeout", "120"] + sum((["--set", s] for s in extra), []) + list(args)
+
+
 def _launch(tmp_path, tag, extra, args=(), env=None):
-    cmd = [sys.executable, "-m", "f18_sil.cli", "launch", "paper-fc1-turn", "--set", "duration_s=2",
-           "--bag-dir", str(tmp_path / tag), "--timeout", "120"] + sum((["--set", s] for s in extra), []) + list(args)
+    cmd = _launch_cmd(tmp_path, tag, extra, args)
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=None if env is None else {**os.environ, **env})
 
 
-def _check_launch(proc, tmp_path, tag, extra, scheduling="time-shared"):
+#: what a lockstep launch's loop runs at by default (f18_sil.ros.launch.RT_PRIORITY_LOCKSTEP): time-shared where
+#: the OS refuses SCHED_FIFO
+DEFAULT_SCHEDULING = "time-shared" if rt_priority_allowed(1) else "SCHED_FIFO 1"
+
+
+def _check_launch(proc, tmp_path, tag, extra, scheduling=DEFAULT_SCHEDULING):
     """The launch ended well, with the core's run in its bag, the scheduling its plant reported (the results do not
     depend on it), its progress, metrics and no scratch files left."""
     out, _ = proc.communicate(timeout=180)
@@ -306,12 +318,28 @@ def test_two_multiprocess_launches_at_once_do_not_see_each_other(tmp_path):
     assert len(dom) == 2 and dom[0] != dom[1]
 
 
-def test_a_launch_at_rt_priority_1_runs_its_loop_at_sched_fifo_and_equals_the_core(tmp_path):
-    """``--rt-priority 1`` in lockstep: the plant reports SCHED_FIFO 1 (time-shared where the OS refuses it), and
-    the run is the core's bit for bit. Alone, not beside another launch: the loop's threads at SCHED_FIFO must not
-    hold every core (docs/PERFORMANCE.md)."""
-    expected = "time-shared" if rt_priority_allowed(1) else "SCHED_FIFO 1"
-    _check_launch(_launch(tmp_path, "f", SETTING, ["--rt-priority", "1"]), tmp_path, "f", SETTING, scheduling=expected)
+def test_a_launch_at_rt_priority_0_runs_its_loop_time_shared_and_equals_the_core(tmp_path):
+    """``--rt-priority 0`` in lockstep: the plant reports its loop time-shared, and the run is the core's bit for bit
+    (as every other launch here, at the default SCHED_FIFO 1 where the OS grants it)."""
+    _check_launch(_launch(tmp_path, "f", SETTING, ["--rt-priority", "0"]), tmp_path, "f", SETTING,
+                  scheduling="time-shared")
+
+
+@pytest.mark.skipif(os.geteuid() != 0 or shutil.which("capsh") is None
+                    or resource.getrlimit(resource.RLIMIT_RTPRIO)[0] > 0,
+                    reason="needs root (whose CAP_SYS_NICE capsh drops), capsh and RLIMIT_RTPRIO 0")
+def test_where_sched_fifo_is_refused_the_default_goes_on_time_shared_in_silence_and_an_asked_one_says_why(tmp_path):
+    """Without CAP_SYS_NICE (capsh drops it) and no RLIMIT_RTPRIO: the lockstep default runs time-shared, said only by
+    the loop timing line; ``--rt-priority 1`` asked for says in one line why it is not granted; both equal the core."""
+    outs = {}
+    for tag, args in (("d", []), ("e", ["--rt-priority", "1"])):
+        cmd = " ".join(shlex.quote(w) for w in _launch_cmd(tmp_path, tag, SETTING, args))
+        proc = subprocess.Popen(["capsh", "--drop=cap_sys_nice", "--", "-c", f"exec {cmd}"], stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+        outs[tag] = _check_launch(proc, tmp_path, tag, SETTING, scheduling="time-shared")
+    assert "refused" not in outs["d"] and "priority" not in outs["d"], outs["d"]
+    assert "SCHED_FIFO priority 1 refused (Operation not permitted" in outs["e"], outs["e"]
+    assert "the nodes run time-shared (the same results, a slower loop)" in outs["e"], outs["e"]
 
 
 @pytest.mark.parametrize("layout", [["--composed"], ["--composed", "--composed-over-dds"]],
