@@ -110,19 +110,109 @@ class Scan:
     file_bytes: int
 
 
-def scan(bag: str | Path, namespace: str = "/f18") -> Scan:
-    """Read the bag strictly once and classify it (see the module text). Raises BagError only when there is no
-    regular file to read (missing, a folder without one, a FIFO, a device, above the size limit)."""
-    from f18_sil.mcap_check import FILE_SIZE_LIMIT, open_regular, read_strict
+def _open_bag(path: Path) -> tuple[Any, int]:
+    from f18_sil.mcap_check import FILE_SIZE_LIMIT, open_regular
 
-    path = find_mcap(bag)
     try:
-        f, size = open_regular(path, FILE_SIZE_LIMIT)
+        return open_regular(path, FILE_SIZE_LIMIT)
     except (OSError, ValueError) as exc:
         raise BagError(f"{path}: cannot be read as a bag: {getattr(exc, 'strerror', None) or exc}",
                        "FOREIGN") from None
+
+
+def scan(bag: str | Path, namespace: str = "/f18") -> Scan:
+    """Read the bag strictly once and classify it (see the module text). Raises BagError only when there is no
+    regular file to read (missing, a folder without one, a FIFO, a device, above the size limit)."""
+    from f18_sil.mcap_check import read_strict
+
+    path = find_mcap(bag)
+    f, size = _open_bag(path)
     with f:
         r = read_strict(f, size)
+    return _classified(path, r, size, namespace)
+
+
+class BagFollower:
+    """Reads a bag while its recorder writes it, so that little is left to read once the run ends (a launch's
+    report: about a second of an 80 s run's bag). A thread takes every record that is whole as the file grows
+    (:class:`f18_sil.mcap_check.StrictReader`: the recorder only appends); :meth:`scan`, once the recorder has
+    closed the file, reads the rest with the same rules and classifies the bag: the same Scan as :func:`scan` of
+    the closed file. It gives None, for the caller to read the bag afresh, wherever following did not go as
+    planned: the folder's bag is no longer the file it followed (another name, another inode), the thread failed.
+    The file is opened as :func:`scan` opens it (a regular file within the size limit) and checked again at the
+    end."""
+
+    def __init__(self, bag_dir: Path, poll_s: float = 0.2, stop: threading.Event | None = None) -> None:
+        from f18_sil.mcap_check import StrictReader
+
+        self.bag_dir, self.poll_s = Path(bag_dir), poll_s
+        self.reader = StrictReader()
+        self.path: Path | None = None
+        self._f: Any = None
+        self._stop = stop if stop is not None else threading.Event()
+        self._failed = False
+        self._thread: threading.Thread | None = None
+
+    def start(self) -> BagFollower:
+        self._thread = threading.Thread(target=self._follow, name="bag-follower", daemon=True)
+        self._thread.start()
+        return self
+
+    def follow_here(self) -> None:
+        """Follow in the calling thread until :meth:`stop` (what :meth:`start`'s thread runs)."""
+        self._follow()
+
+    def _follow(self) -> None:
+        try:
+            while not self._stop.is_set():
+                if self._f is None:
+                    with contextlib.suppress(BagError):
+                        path = find_mcap(self.bag_dir)
+                        self._f, _ = _open_bag(path)
+                        self.path = path
+                if self._f is not None and self.reader.read(self._f, os.fstat(self._f.fileno()).st_size, False):
+                    return  # a stop (damage): the final read classifies it
+                self._stop.wait(self.poll_s)
+        except Exception:  # noqa: BLE001 - following is an optimisation: the bag is then read afresh
+            self._failed = True
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+
+    def close(self) -> None:
+        self.stop()
+        if self._f is not None:
+            self._f.close()
+            self._f = None
+
+    def scan(self, namespace: str = "/f18") -> Scan | None:
+        """The bag's Scan, read to its end now (the recorder gone), or None (see the class text)."""
+        from f18_sil.mcap_check import FILE_SIZE_LIMIT
+
+        self.stop()
+        try:
+            if self._failed or self._f is None or self.path is None:
+                return None
+            try:
+                path = find_mcap(self.bag_dir)
+                st, now = os.fstat(self._f.fileno()), os.stat(path)
+            except (BagError, OSError):
+                return None
+            if path != self.path or (st.st_dev, st.st_ino) != (now.st_dev, now.st_ino):
+                return None
+            if not stat.S_ISREG(st.st_mode) or st.st_size > FILE_SIZE_LIMIT:
+                return None  # as scan would refuse it: let it say so
+            self.reader.read(self._f, st.st_size, True)
+            return _classified(path, self.reader.out, st.st_size, namespace)
+        finally:
+            self.close()
+
+
+def _classified(path: Path, r: Any, size: int, namespace: str) -> Scan:
+    """The Scan of a strict read ``r`` of the file at ``path`` of ``size`` bytes (see :func:`scan`)."""
     out = Scan(path, "FOREIGN", "", r.schemas, r.channels, {}, r.messages, r.bytes_valid, size)
     if r.stop is not None and r.stop.kind == "foreign":
         out.detail = str(r.stop)
@@ -376,9 +466,12 @@ def _in_core_units(topic: str, decoded: Any, path: Path) -> np.ndarray:
     return rows
 
 
-def checked_scan(bag: str | Path, namespace: str = "/f18") -> Scan:
-    """:func:`scan`, with CORRUPT and FOREIGN turned into one BagError naming the file and the kind."""
-    s = scan(bag, namespace)
+def checked_scan(bag: str | Path, namespace: str = "/f18", follower: BagFollower | None = None) -> Scan:
+    """:func:`scan` (or ``follower``'s, where it has one), with CORRUPT and FOREIGN turned into one BagError naming
+    the file and the kind."""
+    s = follower.scan(namespace) if follower is not None else None
+    if s is None:
+        s = scan(bag, namespace)
     if s.kind in ("CORRUPT", "FOREIGN"):
         raise BagError(f"{s.path}: {s.kind}: {s.detail}", s.kind)
     return s
@@ -536,10 +629,11 @@ def decoded_messages(s: Scan, codecs: dict[int, Any] | None = None, batch: dict[
         yield ch, m, decoded, None
 
 
-def read_bag(bag: str | Path, namespace: str = "/f18") -> BagContents:
+def read_bag(bag: str | Path, namespace: str = "/f18", follower: BagFollower | None = None) -> BagContents:
     """The time histories of a bag (COMPLETE, or the intact prefix of a TRUNCATED one); CORRUPT or FOREIGN is a
-    BagError. The content is checked: every state finite, the plant steps unique."""
-    s = checked_scan(bag, namespace)
+    BagError. The content is checked: every state finite, the plant steps unique. ``follower``: one that read the
+    bag while it was written (:class:`BagFollower`), whose reading is then finished instead of a new one."""
+    s = checked_scan(bag, namespace, follower)
     with mcap_errors(s.path):
         return _contents(s, namespace)
 

@@ -212,93 +212,149 @@ def open_regular(path: Path, max_bytes: int = FILE_SIZE_LIMIT) -> tuple[Any, int
 
 def read_strict(f: Any, size: int) -> McapScan:
     """Read an opened MCAP file strictly (see the module text). Never raises on content."""
-    out = McapScan(size)
-    head = _read_exact(f, len(MAGIC))
-    if head != MAGIC:
-        out.stop = Stop("foreign", "not an MCAP file (no MCAP magic at the start)")
-        return out
-    pos = len(MAGIC)
-    data_crc = zlib.crc32(head)
-    in_summary = False
-    summary_start = summary_offsets_start = 0
-    summary_crc = 0
-    try:
-        while True:
-            out.bytes_valid = pos
-            hdr = _read_exact(f, 9)
-            if len(hdr) < 9:
-                where = "after the last record" if not hdr else "inside a record header"
-                raise Stop("truncated", f"the file ends {where} at byte {pos + len(hdr)}, before its "
-                                        f"{'footer' if in_summary else 'data end record'}")
-            op, length = _HEAD.unpack(hdr)
-            where = f"record at byte {pos}"
-            allowed = _SUMMARY_OPS | {Opcode.FOOTER} if in_summary else _DATA_OPS
-            if op not in allowed:
-                raise Stop("corrupt", f"{where}: opcode {op:#04x} where the "
-                                      f"{'summary' if in_summary else 'data section'} cannot hold it")
-            if length > RECORD_SIZE_LIMIT:
-                raise Stop("corrupt", f"{where}: a record of {length} bytes, above the limit {RECORD_SIZE_LIMIT}")
-            if length > size - pos - 9:
-                raise Stop("truncated", f"{where}: a record of {length} bytes, but the file ends at byte {size}")
-            body = _read_exact(f, length)
-            if len(body) != length:
-                raise Stop("truncated", f"{where}: the file ends inside the record")
-            if (op == Opcode.HEADER) != (pos == len(MAGIC)):
-                raise Stop("corrupt", f"{where}: the header must be the first record, and only that")
-            rec = _parse(op, body, where)
-            if not in_summary:
-                if op == Opcode.DATA_END:
-                    out.data_crc = rec.data_section_crc
-                    if rec.data_section_crc and rec.data_section_crc != data_crc:
-                        raise Stop("corrupt", f"{where}: data-section CRC mismatch (stored "
-                                              f"{rec.data_section_crc:#010x}, computed {data_crc:#010x})")
-                    in_summary = True
-                    summary_start = pos + 9 + length
-                else:
-                    data_crc = zlib.crc32(body, zlib.crc32(hdr, data_crc))
-                    if op == Opcode.HEADER:
-                        out.header = rec
-                    elif op == Opcode.CHUNK:
-                        _chunk_records(out, rec, pos)
-                    elif op == Opcode.SCHEMA:
-                        out.schemas[rec.id] = rec
-                    elif op == Opcode.CHANNEL:
-                        out.channels[rec.id] = rec
-                    elif op == Opcode.METADATA:
-                        out.metadata[rec.name] = dict(rec.metadata)
-            elif op == Opcode.FOOTER:
-                has_summary = pos > summary_start
-                want_start = summary_start if has_summary else 0
-                if rec.summary_start != want_start or (rec.summary_offset_start
-                                                       not in (summary_offsets_start, 0)):
-                    raise Stop("corrupt", f"{where}: the footer's offsets ({rec.summary_start}, "
-                                          f"{rec.summary_offset_start}) do not point at the summary")
-                crc = zlib.crc32(hdr + body[:16], summary_crc)
-                out.summary_crc = rec.summary_crc
-                if rec.summary_crc and rec.summary_crc != crc:
-                    raise Stop("corrupt", f"{where}: summary CRC mismatch (stored {rec.summary_crc:#010x}, "
-                                          f"computed {crc:#010x})")
-                end = _read_exact(f, len(MAGIC))
-                if end != MAGIC:
-                    if len(end) < len(MAGIC) and MAGIC.startswith(end):
-                        raise Stop("truncated", f"the file ends inside its end magic ({len(end)} of 8 bytes)")
-                    raise Stop("corrupt", "no MCAP magic after the footer")
-                if _read_exact(f, 1):
-                    raise Stop("corrupt", f"{size - pos - 9 - length - len(MAGIC)} bytes after the end magic")
-                out.footer = rec
-                out.bytes_valid = size
-                return out
+    reader = StrictReader()
+    reader.read(f, size, final=True)
+    return reader.out
+
+
+class _Wait(Exception):
+    """Following a file still being written: the next record is not all there yet."""
+
+
+class StrictReader:
+    """:func:`read_strict` in steps, for a file that its writer only appends to (the recorder's bag while it
+    runs): each :meth:`read` with ``final=False`` takes every record that lies whole within ``size`` and stops
+    before the first that does not, to go on from there at the next call; the call with ``final=True`` reads to
+    the end under the rules of :func:`read_strict`, whose result it then is, the same as one reading of the whole
+    file (the same checks on the same bytes, every CRC among them, in the same order)."""
+
+    def __init__(self) -> None:
+        self.out = McapScan(0)
+        self.pos = 0  # where the next record starts (0: before the magic)
+        self.done = False  # the footer and end magic read, or a stop
+        self._data_crc = 0
+        self._in_summary = False
+        self._summary_start = self._summary_offsets_start = self._summary_crc = 0
+
+    def read(self, f: Any, size: int, final: bool) -> bool:
+        """Read on from :attr:`pos` (``f`` positioned there) within ``size`` bytes; True once done."""
+        out = self.out
+        out.size = size
+        if self.done:
+            return True
+        try:
+            if self.pos == 0:
+                if not final and size < len(MAGIC):
+                    raise _Wait
+                head = _read_exact(f, len(MAGIC))
+                if head != MAGIC:
+                    if not final and len(head) < len(MAGIC):
+                        f.seek(0)
+                        raise _Wait
+                    out.stop = Stop("foreign", "not an MCAP file (no MCAP magic at the start)")
+                    self.done = True
+                    return True
+                self.pos = len(MAGIC)
+                self._data_crc = zlib.crc32(head)
+            while True:
+                self._record(f, size, final)
+                if self.done:
+                    return True
+        except _Wait:
+            return False
+        except Stop as stop:
+            out.stop = stop
+        except (OSError, MemoryError) as exc:
+            out.stop = Stop("corrupt", f"reading failed at byte {self.pos}: {type(exc).__name__}: {exc}")
+        self.done = True
+        return True
+
+    def _record(self, f: Any, size: int, final: bool) -> None:
+        """One record at :attr:`pos`: checked and applied, or _Wait (not final, not all there: ``f`` back at its
+        start), or Stop."""
+        out, pos, in_summary = self.out, self.pos, self._in_summary
+        out.bytes_valid = pos
+        if not final and size - pos < 9:
+            raise _Wait
+        hdr = _read_exact(f, 9)
+        if len(hdr) < 9:
+            if not final:
+                f.seek(pos)
+                raise _Wait
+            where = "after the last record" if not hdr else "inside a record header"
+            raise Stop("truncated", f"the file ends {where} at byte {pos + len(hdr)}, before its "
+                                    f"{'footer' if in_summary else 'data end record'}")
+        op, length = _HEAD.unpack(hdr)
+        where = f"record at byte {pos}"
+        allowed = _SUMMARY_OPS | {Opcode.FOOTER} if in_summary else _DATA_OPS
+        if op not in allowed:
+            raise Stop("corrupt", f"{where}: opcode {op:#04x} where the "
+                                  f"{'summary' if in_summary else 'data section'} cannot hold it")
+        if length > RECORD_SIZE_LIMIT:
+            raise Stop("corrupt", f"{where}: a record of {length} bytes, above the limit {RECORD_SIZE_LIMIT}")
+        if not final and (length > size - pos - 9 or op == Opcode.FOOTER):  # the footer and end magic: at the end
+            f.seek(pos)
+            raise _Wait
+        if length > size - pos - 9:
+            raise Stop("truncated", f"{where}: a record of {length} bytes, but the file ends at byte {size}")
+        body = _read_exact(f, length)
+        if len(body) != length:
+            if not final:
+                f.seek(pos)
+                raise _Wait
+            raise Stop("truncated", f"{where}: the file ends inside the record")
+        if (op == Opcode.HEADER) != (pos == len(MAGIC)):
+            raise Stop("corrupt", f"{where}: the header must be the first record, and only that")
+        rec = _parse(op, body, where)
+        if not in_summary:
+            if op == Opcode.DATA_END:
+                out.data_crc = rec.data_section_crc
+                if rec.data_section_crc and rec.data_section_crc != self._data_crc:
+                    raise Stop("corrupt", f"{where}: data-section CRC mismatch (stored "
+                                          f"{rec.data_section_crc:#010x}, computed {self._data_crc:#010x})")
+                self._in_summary = True
+                self._summary_start = pos + 9 + length
             else:
-                summary_crc = zlib.crc32(body, zlib.crc32(hdr, summary_crc))
-                if op == Opcode.SUMMARY_OFFSET and not summary_offsets_start:
-                    summary_offsets_start = pos
-                if op == Opcode.CHANNEL:
-                    out.summary_channels[rec.id] = rec
-                elif op == Opcode.STATISTICS:
-                    out.statistics = rec
-            pos += 9 + length
-    except Stop as stop:
-        out.stop = stop
-    except (OSError, MemoryError) as exc:
-        out.stop = Stop("corrupt", f"reading failed at byte {pos}: {type(exc).__name__}: {exc}")
-    return out
+                self._data_crc = zlib.crc32(body, zlib.crc32(hdr, self._data_crc))
+                if op == Opcode.HEADER:
+                    out.header = rec
+                elif op == Opcode.CHUNK:
+                    _chunk_records(out, rec, pos)
+                elif op == Opcode.SCHEMA:
+                    out.schemas[rec.id] = rec
+                elif op == Opcode.CHANNEL:
+                    out.channels[rec.id] = rec
+                elif op == Opcode.METADATA:
+                    out.metadata[rec.name] = dict(rec.metadata)
+        elif op == Opcode.FOOTER:
+            has_summary = pos > self._summary_start
+            want_start = self._summary_start if has_summary else 0
+            if rec.summary_start != want_start or (rec.summary_offset_start
+                                                   not in (self._summary_offsets_start, 0)):
+                raise Stop("corrupt", f"{where}: the footer's offsets ({rec.summary_start}, "
+                                      f"{rec.summary_offset_start}) do not point at the summary")
+            crc = zlib.crc32(hdr + body[:16], self._summary_crc)
+            out.summary_crc = rec.summary_crc
+            if rec.summary_crc and rec.summary_crc != crc:
+                raise Stop("corrupt", f"{where}: summary CRC mismatch (stored {rec.summary_crc:#010x}, "
+                                      f"computed {crc:#010x})")
+            end = _read_exact(f, len(MAGIC))
+            if end != MAGIC:
+                if len(end) < len(MAGIC) and MAGIC.startswith(end):
+                    raise Stop("truncated", f"the file ends inside its end magic ({len(end)} of 8 bytes)")
+                raise Stop("corrupt", "no MCAP magic after the footer")
+            if _read_exact(f, 1):
+                raise Stop("corrupt", f"{size - pos - 9 - length - len(MAGIC)} bytes after the end magic")
+            out.footer = rec
+            out.bytes_valid = size
+            self.done = True
+            return
+        else:
+            self._summary_crc = zlib.crc32(body, zlib.crc32(hdr, self._summary_crc))
+            if op == Opcode.SUMMARY_OFFSET and not self._summary_offsets_start:
+                self._summary_offsets_start = pos
+            if op == Opcode.CHANNEL:
+                out.summary_channels[rec.id] = rec
+            elif op == Opcode.STATISTICS:
+                out.statistics = rec
+        self.pos = pos + 9 + length

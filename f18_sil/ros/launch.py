@@ -20,6 +20,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -801,7 +802,7 @@ def cmd_launch(args: Any) -> int:
                 bar = RunProgress(setup, getattr(args, "quiet", False),
                                   on_start=None if args.real_time else functools.partial(
                                       _import_meanwhile, not args.no_plots, setup.manifest["expected_counts"],
-                                      _block_rows(scen)))
+                                      _block_rows(scen), setup.bag_dir))
                 try:
                     if args.composed:
                         ending = _run_composed_process(setup, domain, args, rt_priority, intr, bar)
@@ -826,17 +827,18 @@ def _block_rows(scen: sc.Scenario) -> dict[str, tuple[int, ...]]:
 
 
 def _import_meanwhile(plots: bool, expected_counts: dict[str, int],
-                      block_rows: dict[str, tuple[int, ...]] | None = None) -> None:
+                      block_rows: dict[str, tuple[int, ...]] | None = None, bag_dir: Path | None = None) -> None:
     """What the report after the run needs, prepared in a thread while a lockstep run starts and goes on, from the
     plant's first report on (set up: the handshake that follows leaves the cores idle; before, the node processes'
     start-up has every core): for a bag the nodes' codecs will read, the reader's imports and the codecs
-    (:func:`f18_sil.bag.warm_readers`, about 0.5 s of CPU, the layouts of the run's blocks among them) and, with
-    figures, matplotlib's import (about 0.4 s);
-    the report waits for the thread. A failure here is left to the report's own import to raise."""
+    (:func:`f18_sil.bag.warm_readers`, about 0.5 s of CPU, the layouts of the run's blocks among them), with
+    figures, matplotlib's import (about 0.4 s), and then the bag in ``bag_dir`` read as the recorder writes it
+    (:class:`f18_sil.bag.BagFollower`) until the report stops it. The report waits for the thread. A failure here
+    is left to the report's own import and reading to raise."""
     import importlib
-    import threading
 
     def load() -> None:
+        bag = None
         with contextlib.suppress(Exception):
             bag = importlib.import_module("f18_sil.bag")
             if bag.wants_codecs(expected_counts):
@@ -844,20 +846,33 @@ def _import_meanwhile(plots: bool, expected_counts: dict[str, int],
         if plots:
             with contextlib.suppress(Exception):
                 importlib.import_module("f18_sil.plots")
+        if bag is not None and bag_dir is not None and not _REPORT_DUE.is_set():
+            follower = bag.BagFollower(bag_dir, stop=_REPORT_DUE)
+            _FOLLOWERS.append(follower)
+            follower.follow_here()
 
+    _REPORT_DUE.clear()
     thread = threading.Thread(target=load, name="import-report", daemon=True)
     thread.start()
     _IMPORTING.append(thread)
 
 
 #: the threads started by :func:`_import_meanwhile`, joined before the bag is read (and so before the figures, which
-#: draw their second page in a forked process: only a process with no other thread forks)
+#: draw their second page in a forked process: only a process with no other thread forks); the event that ends
+#: their following of the bag, and the follower whose reading the report finishes
 _IMPORTING: list[Any] = []
+_REPORT_DUE = threading.Event()
+_FOLLOWERS: list[Any] = []
 
 
-def _join_imports() -> None:
+def _join_imports() -> Any:
+    """Joins the threads of :func:`_import_meanwhile`; the bag's follower, if one was started, or None."""
+    _REPORT_DUE.set()
     while _IMPORTING:
         _IMPORTING.pop().join()
+    follower = _FOLLOWERS.pop() if _FOLLOWERS else None
+    _FOLLOWERS.clear()
+    return follower
 
 
 def _report(setup: RunSetup, ending: Ending, wall: float, args: Any, scen: sc.Scenario) -> int:
@@ -877,7 +892,10 @@ def _report(setup: RunSetup, ending: Ending, wall: float, args: Any, scen: sc.Sc
                               "stop_after_fault_s": after(ending.t_stopped),
                               "exited_after_fault_s": {n: after(t) if t else None
                                                        for n, t in ending.exit_times.items()}}
+    follower = _join_imports()
     if ending.refused:
+        if follower is not None:
+            follower.close()
         print(f"f18-sil launch: {ending.fault}: a node refused its parameters; logs in {setup.bag_dir / 'logs'}",
               file=sys.stderr)
         _print_logs(setup.bag_dir / "logs")
@@ -885,9 +903,8 @@ def _report(setup: RunSetup, ending: Ending, wall: float, args: Any, scen: sc.Sc
         _write_final(setup, status, None, None, False, scen.name)
         return 2
     contents, metrics, unreadable = None, None, ""
-    _join_imports()
     try:
-        contents = read_bag(setup.bag_dir)
+        contents = read_bag(setup.bag_dir, follower=follower)
         metrics = bag_metrics(contents)
         status.update(end_state=contents.end_state, reason=contents.reason, bag=contents.kind)
     except BagError as exc:

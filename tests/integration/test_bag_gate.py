@@ -391,3 +391,119 @@ def test_the_launcher_warms_the_codecs_only_for_a_bag_they_will_read():
     short, long_ = Schedule(1e-3, 2, 20, 0, 100).expected_counts(), Schedule(1e-3, 2, 20, 0, 80_000).expected_counts()
     assert not bagmod.wants_codecs(short) and bagmod.wants_codecs(long_)
     assert max(short.values()) < bagmod.WIRE_MIN_MESSAGES <= max(long_.values())
+
+
+def _strict_view(r):
+    """What a strict read found, as plain values (to compare two readings of the same bytes)."""
+    return {"stop": None if r.stop is None else (r.stop.kind, str(r.stop)), "bytes_valid": r.bytes_valid,
+            "size": r.size, "data_crc": r.data_crc, "summary_crc": r.summary_crc, "footer": r.footer is not None,
+            "header": None if r.header is None else (r.header.profile, r.header.library),
+            "schemas": {i: (s.name, s.data) for i, s in r.schemas.items()},
+            "channels": {i: (c.topic, c.schema_id) for i, c in r.channels.items()},
+            "summary_channels": sorted(r.summary_channels), "metadata": r.metadata,
+            "messages": [(m.channel_id, m.sequence, m.log_time, m.publish_time, bytes(m.data)) for m in r.messages]}
+
+
+def _grown(data: bytes, path, seed: int):
+    """``data`` appended to ``path`` in random pieces (some of one byte, some cutting records), a StrictReader
+    reading on after each as a follower would; its final reading."""
+    from f18_sil.mcap_check import StrictReader
+
+    rng = random.Random(seed)
+    reader, done = StrictReader(), False
+    with open(path, "wb") as w, open(path, "rb") as f:
+        pos = 0
+        while pos < len(data):
+            n = rng.choice([1, 7, 9, 100, 4096, 65536, 200_000])
+            w.write(data[pos:pos + n])
+            w.flush()
+            pos += n
+            done = reader.read(f, os.fstat(f.fileno()).st_size, final=False)
+            assert not done or reader.out.stop is not None  # never done before the end, but for damage
+        reader.read(f, os.fstat(f.fileno()).st_size, final=True)
+    return reader.out
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("variant", ["complete", "truncated", "corrupt"])
+def test_a_bag_read_as_it_grows_is_read_as_one_reading_of_the_whole_file(bag, tmp_path, seed, variant):
+    """f18_sil.mcap_check.StrictReader, following a file as it is written (in random pieces), ends with what
+    read_strict finds in the whole file: every message, channel and metadata record, the same CRCs checked, the same
+    stop where the file is cut short or damaged."""
+    from f18_sil.mcap_check import read_strict
+
+    data = bag["bytes"]
+    if variant == "truncated":
+        data = data[:int(len(data) * (0.35 + 0.15 * seed))]
+    elif variant == "corrupt":
+        data = _mutate(data, seed, 1, 1.0)
+    (tmp_path / "whole.mcap").write_bytes(data)
+    with open(tmp_path / "whole.mcap", "rb") as f:
+        once = read_strict(f, len(data))
+    assert (once.stop is None) == (variant == "complete")  # each variant is what it says: the test can fail
+    assert _strict_view(_grown(data, tmp_path / "grown.mcap", seed)) == _strict_view(once)
+
+
+def _scan_view(s):
+    return (s.path, s.kind, s.detail, s.bytes_read, s.file_bytes, s.metadata, sorted(s.channels),
+            [(m.channel_id, m.log_time, bytes(m.data)) for m in s.messages])
+
+
+def test_a_follower_reads_a_bag_as_it_is_written_and_gives_the_scan_of_the_closed_file(bag, tmp_path):
+    """f18_sil.bag.BagFollower in its thread while the bag is written in pieces: its scan once the file is
+    closed is scan's of that file, and read_bag through it gives the same contents; a bag replaced under it
+    (another inode) is read afresh instead."""
+    import time
+
+    data = bag["bytes"]
+    folder = tmp_path / "run"
+    folder.mkdir()
+    follower = bagmod.BagFollower(folder, poll_s=0.005).start()
+    time.sleep(0.05)  # the folder has no bag yet: the follower waits for it
+    path = folder / "run_0.mcap"
+    with open(path, "wb") as w:
+        for i in range(0, len(data), 50_000):
+            w.write(data[i:i + 50_000])
+            w.flush()
+            time.sleep(0.01)
+    assert follower.reader.pos > len(data) // 2  # it did read as the file grew: the test can fail
+    assert _scan_view(follower.scan()) == _scan_view(scan(path))
+
+    follower = bagmod.BagFollower(folder, poll_s=0.005).start()
+    time.sleep(0.1)
+    assert follower.path == path
+    c = read_bag(folder, follower=follower)
+    np.testing.assert_array_equal(c.series["x"], bag["contents"].series["x"])
+    assert bagmod.bag_metrics(c) == bagmod.bag_metrics(bag["contents"])
+
+    follower = bagmod.BagFollower(folder, poll_s=0.005).start()
+    time.sleep(0.1)
+    (folder / "new.mcap").write_bytes(data)
+    os.replace(folder / "new.mcap", path)  # the same name, another file
+    assert follower.scan() is None
+
+
+def test_a_lockstep_launch_follows_its_bag_from_the_report_thread_and_the_report_finishes_that_reading(bag, tmp_path):
+    """f18_sil.ros.launch: the thread that prepares the report (_import_meanwhile) goes on to follow the run's bag;
+    the report (_join_imports) stops it and gets the follower, whose reading read_bag finishes."""
+    import time
+
+    from f18_sil.ros import launch
+
+    folder = tmp_path / "run"
+    folder.mkdir()
+    launch._import_meanwhile(False, {}, None, folder)
+    data = bag["bytes"]
+    with open(folder / "run_0.mcap", "wb") as w:
+        w.write(data[:len(data) // 2])
+        w.flush()
+        deadline = time.monotonic() + 60
+        while not launch._FOLLOWERS or launch._FOLLOWERS[0].reader.pos < len(data) // 4:
+            assert time.monotonic() < deadline, "the report thread never followed the bag"
+            time.sleep(0.05)
+        w.write(data[len(data) // 2:])
+    follower = launch._join_imports()
+    assert follower is not None and follower.path == folder / "run_0.mcap"
+    assert not launch._IMPORTING and not launch._FOLLOWERS
+    c = read_bag(folder, follower=follower)
+    assert bagmod.bag_metrics(c) == bagmod.bag_metrics(bag["contents"])
