@@ -483,7 +483,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "receive threads) at SCHED_FIFO priority N once they are set up (1..99; 0: time-shared); "
                          "default 50 with --real-time (as ros2_control), 1 in lockstep, where it keeps time-shared "
                          "threads from preempting the loop: the same results, a loop about a quarter shorter "
-                         "(docs/PERFORMANCE.md). The recorder stays time-shared. Refused by the OS (no CAP_SYS_NICE "
+                         "(docs/PERFORMANCE.md); 0 with --composed, whose loop within one process gains nothing. "
+                         "The recorder stays time-shared. Refused by the OS (no CAP_SYS_NICE "
                          "or RLIMIT_RTPRIO): the run goes on time-shared, with one line saying why if N was given "
                          "or in real time")
     la.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",

@@ -311,17 +311,20 @@ def _die_with_parent() -> None:
 
 #: The SCHED_FIFO priority of the loop's threads in a launch's plant and controller processes (their main and Fast
 #: DDS receive threads: f18_sil.ros.run.fifo_threads) unless ``--rt-priority`` says otherwise: ros2_control's in
-#: real time; in lockstep the lowest, enough to keep time-shared threads from preempting the loop (the same
-#: results, a loop about a quarter shorter: docs/PERFORMANCE.md, "The loop's processes at SCHED_FIFO").
+#: real time; in lockstep between processes the lowest, enough to keep time-shared threads from preempting the loop
+#: (the same results, a loop about a quarter shorter); composed, none: the loop within one process gains nothing
+#: from it (docs/PERFORMANCE.md, "The loop's processes at SCHED_FIFO").
 RT_PRIORITY_REAL_TIME = 50
 RT_PRIORITY_LOCKSTEP = 1
 
 
-def rt_priority_of(requested: int | None, real_time: bool) -> int:
+def rt_priority_of(requested: int | None, real_time: bool, composed: bool = False) -> int:
     """The priority a launch asks for: ``--rt-priority`` if given, else the mode's default."""
     if requested is not None:
         return requested
-    return RT_PRIORITY_REAL_TIME if real_time else RT_PRIORITY_LOCKSTEP
+    if real_time:
+        return RT_PRIORITY_REAL_TIME
+    return 0 if composed else RT_PRIORITY_LOCKSTEP
 
 
 def rt_priority_allowed(priority: int) -> str | None:
@@ -757,7 +760,7 @@ def cmd_launch(args: Any) -> int:
     except F18SilError as exc:
         print(f"f18-sil launch: {exc}", file=sys.stderr)
         return 2
-    rt_priority = rt_priority_of(args.rt_priority, bool(args.real_time))
+    rt_priority = rt_priority_of(args.rt_priority, bool(args.real_time), bool(args.composed))
     why = rt_priority_allowed(rt_priority) if rt_priority else None
     # lockstep's default refused (no CAP_SYS_NICE): said by the loop timing line only, the results being the same
     if why and (args.rt_priority is not None or args.real_time):

@@ -346,7 +346,7 @@ def test_where_sched_fifo_is_refused_the_default_goes_on_time_shared_in_silence_
                          ids=["composed", "composed-over-dds"])
 def test_composed_launch_both_ways_equals_the_core(tmp_path, layout):
     """``launch --composed``: the loop within the process (the default) or over DDS; the same bag either way."""
-    _check_launch(_launch(tmp_path, "c", SETTING, layout), tmp_path, "c", SETTING)
+    _check_launch(_launch(tmp_path, "c", SETTING, layout), tmp_path, "c", SETTING, scheduling="time-shared")
 
 
 def test_composed_over_dds_without_composed_is_refused(tmp_path):

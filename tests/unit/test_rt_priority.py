@@ -17,7 +17,10 @@ from f18_sil.ros.run import FASTDDS_RECEIVE_THREAD, fifo_threads
 def test_each_mode_has_its_default_and_an_explicit_priority_wins():
     assert RT_PRIORITY_REAL_TIME == 50 and RT_PRIORITY_LOCKSTEP == 1
     assert rt_priority_of(None, real_time=False) == 1 and rt_priority_of(None, real_time=True) == 50
+    assert rt_priority_of(None, real_time=False, composed=True) == 0
+    assert rt_priority_of(None, real_time=True, composed=True) == 50
     assert rt_priority_of(0, real_time=False) == 0 and rt_priority_of(7, real_time=True) == 7
+    assert rt_priority_of(3, real_time=False, composed=True) == 3
 
 
 def test_this_thread_reads_as_time_shared():
