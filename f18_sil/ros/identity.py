@@ -32,6 +32,9 @@ from f18_sil.ros import interfaces as itf
 GID_BYTES = 16  # RMW_GID_STORAGE_SIZE in Jazzy
 PENDING_MAX = 4096  # reader copies waiting for their raw twin (normally none or one)
 COPY_WAIT_S = 0.05  # the longest wait for the reader's copy of a message the executor has
+#: the pause between two looks for that copy: a wait that only polls would keep the reader's lock and the core from
+#: the Fast DDS receive thread that delivers the copy (at SCHED_FIFO, a thread of the same priority never preempts it)
+COPY_POLL_S = 50e-6
 
 
 class _Allocator(ctypes.Structure):
@@ -302,6 +305,7 @@ class VerifiedSubscription:
             t_end = t_end or now + COPY_WAIT_S
             if now > t_end:
                 return None
+            time.sleep(COPY_POLL_S)
 
     def _on_raw(self, raw: bytes) -> None:
         self._decide(self._gid_of(raw), raw)
