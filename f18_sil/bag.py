@@ -190,7 +190,7 @@ class BagFollower:
 
     def scan(self, namespace: str = "/f18") -> Scan | None:
         """The bag's Scan, read to its end now (the recorder gone), or None (see the class text)."""
-        from f18_sil.mcap_check import FILE_SIZE_LIMIT
+        from f18_sil.mcap_check import check_regular
 
         self.stop()
         try:
@@ -203,7 +203,9 @@ class BagFollower:
                 return None
             if path != self.path or (st.st_dev, st.st_ino) != (now.st_dev, now.st_ino):
                 return None
-            if not stat.S_ISREG(st.st_mode) or st.st_size > FILE_SIZE_LIMIT:
+            try:
+                check_regular(st)
+            except ValueError:
                 return None  # as scan would refuse it: let it say so
             self.reader.read(self._f, st.st_size, True)
             return _classified(path, self.reader.out, st.st_size, namespace)

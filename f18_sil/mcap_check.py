@@ -193,16 +193,21 @@ def _read_exact(f: Any, n: int) -> bytes:
     return b if b is not None else b""
 
 
+def check_regular(st: os.stat_result, max_bytes: int = FILE_SIZE_LIMIT) -> None:
+    """ValueError with a message unless ``st`` is a regular file's of at most ``max_bytes``."""
+    if not stat.S_ISREG(st.st_mode):
+        raise ValueError("not a regular file")
+    if st.st_size > max_bytes:
+        raise ValueError(f"{st.st_size} bytes, above the {max_bytes} byte limit of a bag")
+
+
 def open_regular(path: Path, max_bytes: int = FILE_SIZE_LIMIT) -> tuple[Any, int]:
     """(a binary file object, its size) for a regular file of at most ``max_bytes``; OSError or ValueError with a
     message otherwise. Opened without blocking, so a FIFO or a device never hangs the reader."""
     fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | getattr(os, "O_CLOEXEC", 0))
     try:
         st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            raise ValueError("not a regular file")
-        if st.st_size > max_bytes:
-            raise ValueError(f"{st.st_size} bytes, above the {max_bytes} byte limit of a bag")
+        check_regular(st, max_bytes)
         os.set_blocking(fd, True)
         return os.fdopen(fd, "rb", buffering=1 << 20), st.st_size
     except BaseException:
@@ -218,7 +223,8 @@ def read_strict(f: Any, size: int) -> McapScan:
 
 
 class _Wait(Exception):
-    """Following a file still being written: the next record is not all there yet."""
+    """Following a file still being written: the next record is not all there yet (the reading goes on from
+    :attr:`StrictReader.pos`, the start of that record, at the next call)."""
 
 
 class StrictReader:
@@ -249,7 +255,6 @@ class StrictReader:
                 head = _read_exact(f, len(MAGIC))
                 if head != MAGIC:
                     if not final and len(head) < len(MAGIC):
-                        f.seek(0)
                         raise _Wait
                     out.stop = Stop("foreign", "not an MCAP file (no MCAP magic at the start)")
                     self.done = True
@@ -261,6 +266,7 @@ class StrictReader:
                 if self.done:
                     return True
         except _Wait:
+            f.seek(self.pos)
             return False
         except Stop as stop:
             out.stop = stop
@@ -270,8 +276,7 @@ class StrictReader:
         return True
 
     def _record(self, f: Any, size: int, final: bool) -> None:
-        """One record at :attr:`pos`: checked and applied, or _Wait (not final, not all there: ``f`` back at its
-        start), or Stop."""
+        """One record at :attr:`pos`: checked and applied, or _Wait (not final, not all there), or Stop."""
         out, pos, in_summary = self.out, self.pos, self._in_summary
         out.bytes_valid = pos
         if not final and size - pos < 9:
@@ -279,7 +284,6 @@ class StrictReader:
         hdr = _read_exact(f, 9)
         if len(hdr) < 9:
             if not final:
-                f.seek(pos)
                 raise _Wait
             where = "after the last record" if not hdr else "inside a record header"
             raise Stop("truncated", f"the file ends {where} at byte {pos + len(hdr)}, before its "
@@ -293,14 +297,12 @@ class StrictReader:
         if length > RECORD_SIZE_LIMIT:
             raise Stop("corrupt", f"{where}: a record of {length} bytes, above the limit {RECORD_SIZE_LIMIT}")
         if not final and (length > size - pos - 9 or op == Opcode.FOOTER):  # the footer and end magic: at the end
-            f.seek(pos)
             raise _Wait
         if length > size - pos - 9:
             raise Stop("truncated", f"{where}: a record of {length} bytes, but the file ends at byte {size}")
         body = _read_exact(f, length)
         if len(body) != length:
             if not final:
-                f.seek(pos)
                 raise _Wait
             raise Stop("truncated", f"{where}: the file ends inside the record")
         if (op == Opcode.HEADER) != (pos == len(MAGIC)):
