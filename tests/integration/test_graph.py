@@ -20,7 +20,7 @@ from f18_sil.core import scenario as sc
 from f18_sil.core.closed_loop import simulate
 from f18_sil.core.metrics import metrics_of_run
 from f18_sil.core.wire_units import STATE_SCALE, as_recorded
-from f18_sil.ros.launch import domain_lease, prepare_run, rt_priority_allowed
+from f18_sil.ros.launch import RT_PRIORITY_LOCKSTEP, domain_lease, prepare_run, rt_priority_allowed
 from f18_sil.ros.run import run_composed
 from f18_sim.core.engine import thrust_available
 from f18_sim.core.eom import Plant
@@ -279,7 +279,8 @@ def _launch(tmp_path, tag, extra, args=(), env=None):
 
 #: what a lockstep launch's loop runs at by default (f18_sil.ros.launch.RT_PRIORITY_LOCKSTEP): time-shared where
 #: the OS refuses SCHED_FIFO
-DEFAULT_SCHEDULING = "time-shared" if rt_priority_allowed(1) else "SCHED_FIFO 1"
+DEFAULT_SCHEDULING = ("time-shared" if rt_priority_allowed(RT_PRIORITY_LOCKSTEP)
+                      else f"SCHED_FIFO {RT_PRIORITY_LOCKSTEP}")
 
 
 def _check_launch(proc, tmp_path, tag, extra, scheduling=DEFAULT_SCHEDULING):
